@@ -1,0 +1,155 @@
+"""Meshes of the paper's sample: a disk of core, middle and shell (paper §2, Figure 1), by gmsh.
+
+The mesh is graded: ``surface_size`` through the shell (where cracks start and the paper's
+spacing rule asks for about 0.01 mm), growing to ``interior_size`` towards the centre. The
+centre and the point (R_core, 0) are mesh vertices, for the two point supports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.materials import check_fields
+
+dolfinx = import_dolfinx()
+from mpi4py import MPI  # noqa: E402
+
+__all__ = ["BEAD_CELL_TAGS", "BEAD_FACET_TAGS", "BeadGeometry", "check_bead_tags",
+           "create_bead_mesh", "read_bead_mesh"]
+
+BEAD_CELL_TAGS = {"core": 1, "middle": 2, "shell": 3}
+"""Physical-group name and cell tag of each material region."""
+BEAD_FACET_TAGS = {"outer": 10}
+"""Physical-group name and facet tag of the outer surface (the bath)."""
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class BeadGeometry:
+    """Radii of the bead and its mesh sizes [mm] (paper Figure 1)."""
+
+    core_radius: float = 0.2
+    """R_core, outer radius of the soft core [mm]."""
+    inner_radius: float = 0.45
+    """R_inner, radius where the cross-linked shell begins [mm]."""
+    outer_radius: float = 0.5
+    """R_shell, outer radius of the bead [mm]."""
+    surface_size: float = 0.01
+    """Element size in the shell [mm]."""
+    interior_size: float = 0.05
+    """Element size near the centre [mm]."""
+
+    def __post_init__(self):
+        check_fields(self, {"core_radius": {"low": 0.0}, "inner_radius": {"low": 0.0},
+                            "outer_radius": {"low": 0.0}, "surface_size": {"low": 0.0},
+                            "interior_size": {"low": 0.0}})
+        if not self.core_radius < self.inner_radius < self.outer_radius:
+            raise ValueError("BeadGeometry needs core_radius < inner_radius < outer_radius, got "
+                             f"{self.core_radius}, {self.inner_radius}, {self.outer_radius}")
+        if self.surface_size > self.interior_size:
+            raise ValueError(f"BeadGeometry.surface_size = {self.surface_size} must not exceed "
+                             f"interior_size = {self.interior_size}")
+
+
+def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0):
+    """Mesh the bead with gmsh on ``rank`` and distribute it over ``comm``.
+
+    Returns:
+        ``(mesh, cell_tags, facet_tags)``; tags as in :data:`BEAD_CELL_TAGS` and
+        :data:`BEAD_FACET_TAGS`.
+    """
+    import gmsh
+
+    initialized_here = not gmsh.isInitialized()
+    if initialized_here:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("bead")
+    try:
+        if comm.rank == rank:
+            _build_bead_model(gmsh, geometry)
+        data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, rank, gdim=2)
+    finally:
+        gmsh.model.remove()
+        if initialized_here:
+            gmsh.finalize()
+    check_bead_tags(data.cell_tags, data.facet_tags, comm)
+    return data.mesh, data.cell_tags, data.facet_tags
+
+
+def read_bead_mesh(filename: str, comm=MPI.COMM_WORLD, rank: int = 0):
+    """Read a bead mesh from a gmsh ``.msh`` file with the physical groups of a bead.
+
+    Raises:
+        ValueError: if the file lacks one of the cell groups ``core``, ``middle``, ``shell``
+            (tags 1, 2, 3) or the facet group ``outer`` (tag 10).
+    """
+    data = dolfinx.io.gmsh.read_from_msh(filename, comm, rank, gdim=2)
+    check_bead_tags(data.cell_tags, data.facet_tags, comm)
+    return data.mesh, data.cell_tags, data.facet_tags
+
+
+def check_bead_tags(cell_tags, facet_tags, comm) -> None:
+    """Raise ValueError unless every bead region and the outer surface are tagged (globally)."""
+    for kind, tags, expected in (("cell", cell_tags, BEAD_CELL_TAGS),
+                                 ("facet", facet_tags, BEAD_FACET_TAGS)):
+        if tags is None:
+            raise ValueError(f"the bead mesh has no {kind} physical groups; it needs "
+                             f"{_describe(expected)}")
+        present = set(np.unique(np.concatenate(comm.allgather(np.unique(tags.values)))).tolist())
+        missing = {name: tag for name, tag in expected.items() if tag not in present}
+        if missing:
+            raise ValueError(f"the bead mesh lacks the {kind} physical group(s) "
+                             f"{_describe(missing)} (present tags: {sorted(present)})")
+
+
+def _describe(groups: dict[str, int]) -> str:
+    return ", ".join(f"'{name}' (tag {tag})" for name, tag in groups.items())
+
+
+def _build_bead_model(gmsh, g: BeadGeometry) -> None:
+    occ = gmsh.model.occ
+    disks = [occ.addDisk(0, 0, 0, r, r) for r in (g.core_radius, g.inner_radius, g.outer_radius)]
+    fragments, _ = occ.fragment([(2, disks[2])], [(2, disks[0]), (2, disks[1])])
+    occ.synchronize()
+    centre = occ.addPoint(0, 0, 0)
+    occ.synchronize()
+
+    def radius_of(surface: int) -> float:
+        bbox = gmsh.model.getBoundingBox(2, surface)
+        return bbox[3]
+
+    surfaces = sorted((s for d, s in fragments if d == 2), key=radius_of)
+    core, middle, shell = surfaces
+    gmsh.model.mesh.embed(0, [centre], 2, core)
+    for name, surface in zip(("core", "middle", "shell"), surfaces, strict=True):
+        gmsh.model.addPhysicalGroup(2, [surface], BEAD_CELL_TAGS[name], name=name)
+    outer = [c for _, c in gmsh.model.getBoundary([(2, shell)], oriented=False)
+             if abs(radius_of_curve(gmsh, c) - g.outer_radius) < 1e-6 * g.outer_radius]
+    gmsh.model.addPhysicalGroup(1, outer, BEAD_FACET_TAGS["outer"], name="outer")
+
+    # Fine through the whole shell, graded to interior_size at the centre.
+    field = gmsh.model.mesh.field
+    distance = field.add("Distance")
+    field.setNumbers(distance, "CurvesList", outer)
+    field.setNumber(distance, "Sampling", 400)
+    threshold = field.add("Threshold")
+    field.setNumber(threshold, "InField", distance)
+    field.setNumber(threshold, "SizeMin", g.surface_size)
+    field.setNumber(threshold, "SizeMax", g.interior_size)
+    field.setNumber(threshold, "DistMin", g.outer_radius - g.inner_radius)
+    field.setNumber(threshold, "DistMax", g.outer_radius)
+    field.setAsBackgroundMesh(threshold)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    gmsh.option.setNumber("Mesh.Algorithm", 6)
+    gmsh.model.mesh.generate(2)
+
+
+def radius_of_curve(gmsh, curve: int) -> float:
+    """Largest |x| on a curve's bounding box (the radius of a circle centred at the origin)."""
+    x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, curve)
+    return max(abs(x0), abs(y0), abs(x1), abs(y1))

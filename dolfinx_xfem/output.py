@@ -1,0 +1,132 @@
+"""Results written as they are computed: VTX (ParaView) fields and a CSV history, step by step.
+
+An interrupted run keeps every step written so far: VTX files are flushed each step by ADIOS2
+and the CSV history is flushed after every row.
+"""
+
+from __future__ import annotations
+
+import csv
+import pathlib
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import ufl
+
+from dolfinx_xfem._dolfinx import import_dolfinx
+
+dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
+
+__all__ = ["HistoryWriter", "SwellingVTXOutput"]
+
+
+class HistoryWriter:
+    """A CSV table with one row per accepted step, written on rank 0 and flushed every row.
+
+    Args:
+        path: the CSV file (its folder is created).
+        comm: the MPI communicator of the run.
+        columns: column name → function of the step record giving the value. Every function
+            is called on every rank (they may be collective, e.g. integrals).
+    """
+
+    def __init__(self, path: str | pathlib.Path, comm, columns: Mapping[str, Callable]):
+        self.path = pathlib.Path(path)
+        self.comm = comm
+        self.columns = dict(columns)
+        self.rows: list[dict] = []
+        self._file = None
+        if comm.rank == 0:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "w", newline="")  # noqa: SIM115  (closed in close())
+            self._writer = csv.DictWriter(self._file, fieldnames=list(self.columns))
+            self._writer.writeheader()
+            self._file.flush()
+
+    def __call__(self, record) -> None:
+        row = {name: column(record) for name, column in self.columns.items()}
+        self.rows.append(row)
+        if self._file is not None:
+            self._writer.writerow(row)
+            self._file.flush()
+
+    def close(self) -> None:
+        """Close the file (rows already written stay on disk)."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class SwellingVTXOutput:
+    """VTX files of u, μ, J, σ_e, σ_tot (and extra scalar fields), one time point per step.
+
+    Writes ``displacement.bp`` (u, degree of the displacement space), ``chemical_potential.bp``
+    (μ) and ``stress.bp`` (J, σ_e, σ_tot and the ``extra_scalars``, discontinuous P1).
+
+    Args:
+        problem: the :class:`~dolfinx_xfem.swelling.SwellingProblem`.
+        directory: output folder.
+        extra_scalars: name → scalar UFL expression of the state (e.g. the hoop stress).
+    """
+
+    def __init__(self, problem, directory: str | pathlib.Path,
+                 extra_scalars: Mapping[str, ufl.core.expr.Expr] | None = None):
+        directory = pathlib.Path(directory)
+        if problem.mesh.comm.rank == 0:
+            directory.mkdir(parents=True, exist_ok=True)
+        problem.mesh.comm.barrier()
+        self.problem = problem
+        mesh = problem.mesh
+        self.u = problem.w.sub(0).collapse()
+        self.u.name = "displacement"
+        self.mu = problem.w.sub(1).collapse()
+        self.mu.name = "chemical_potential"
+        self._u_map = problem.W.sub(0).collapse()[1]
+        self._mu_map = problem.W.sub(1).collapse()[1]
+
+        scalar_space = fem.functionspace(mesh, ("DG", 1))
+        tensor_space = fem.functionspace(mesh, ("DG", 1, (3, 3)))
+        expressions = {"jacobian": (ufl.det(problem.deformation_gradient), scalar_space),
+                       "effective_stress": (problem.effective_stress(), tensor_space),
+                       "total_stress": (problem.total_stress(), tensor_space)}
+        for name, expr in (extra_scalars or {}).items():
+            expressions[name] = (expr, scalar_space)
+        self.derived = []
+        for name, (expr, space) in expressions.items():
+            f = fem.Function(space, name=name)
+            points = space.element.interpolation_points
+            self.derived.append((f, fem.Expression(expr, points)))
+        self.writers = [
+            dolfinx.io.VTXWriter(mesh.comm, directory / "displacement.bp", [self.u]),
+            dolfinx.io.VTXWriter(mesh.comm, directory / "chemical_potential.bp", [self.mu]),
+            dolfinx.io.VTXWriter(mesh.comm, directory / "stress.bp", [f for f, _ in self.derived]),
+        ]
+
+    def update(self) -> None:
+        """Copy the current state into the output functions."""
+        w = self.problem.w.x.array
+        self.u.x.array[:] = w[self._u_map]
+        self.mu.x.array[:] = w[self._mu_map]
+        for f, expr in self.derived:
+            f.interpolate(expr)
+
+    def __call__(self, record) -> None:
+        self.write(record.time)
+
+    def write(self, time: float) -> None:
+        """Write the current state at ``time``."""
+        self.update()
+        for writer in self.writers:
+            writer.write(time)
+
+    def close(self) -> None:
+        """Close the VTX files."""
+        for writer in self.writers:
+            writer.close()
+
+
+def function_values(f) -> np.ndarray:
+    """Owned values of a Function (for tests and plots)."""
+    n = f.function_space.dofmap.index_map.size_local * f.function_space.dofmap.index_map_bs
+    return f.x.array[:n]

@@ -1,0 +1,126 @@
+"""Study parameters from TOML: every table maps onto a dataclass, every key must be given.
+
+A TOML file is the complete record of a study, so nothing is filled in silently: a missing or
+unknown key is a ValueError that names it (``materials.shell.shear_modulus``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import tomllib
+import types
+import typing
+
+from dolfinx_xfem.materials import ParameterError
+
+__all__ = ["dataclass_from_table", "read_toml", "to_toml"]
+
+
+def read_toml(path: str | pathlib.Path) -> dict:
+    """Read a TOML file; errors name the file."""
+    path = pathlib.Path(path)
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError as err:
+        raise ValueError(f"study file {path} does not exist") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"study file {path} is not valid TOML: {err}") from err
+
+
+def dataclass_from_table(cls, table, where: str):
+    """Build dataclass ``cls`` from a TOML table that gives exactly its fields.
+
+    Args:
+        cls: the dataclass.
+        table: the parsed TOML table.
+        where: dotted name of the table, for messages.
+
+    Raises:
+        ParameterError: on a missing table or key, an unknown key, a value of the wrong type, or
+            a value the dataclass rejects.
+    """
+    if not isinstance(table, dict):
+        raise ParameterError(f"missing TOML table [{where}]")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    missing = [n for n in names if n not in table]
+    if missing:
+        raise ParameterError(f"missing TOML key(s) {', '.join(f'{where}.{n}' for n in missing)}")
+    unknown = sorted(set(table) - set(names))
+    if unknown:
+        raise ParameterError(f"unknown TOML key(s) {', '.join(f'{where}.{n}' for n in unknown)};"
+                             f" [{where}] takes {', '.join(names)}")
+    values = {}
+    for name in names:
+        values[name] = _coerce(table[name], hints[name], f"{where}.{name}")
+    try:
+        return cls(**values)
+    except ValueError as err:
+        raise ParameterError(f"[{where}] {err}") from err
+
+
+def _coerce(value, hint, key: str):
+    """Check a TOML value against a field's type (ints are accepted for floats)."""
+    if typing.get_origin(hint) is list:
+        (item,) = typing.get_args(hint)
+        if not isinstance(value, list):
+            raise ParameterError(f"TOML key {key} must be a list, got {value!r}")
+        return [_coerce(v, item, f"{key}[{i}]") for i, v in enumerate(value)]
+    allowed = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    for kind in allowed:
+        if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+        if kind in (int, str, bool) and type(value) is kind:
+            return value
+    names = " or ".join(getattr(k, "__name__", str(k)) for k in allowed)
+    raise ParameterError(f"TOML key {key} must be a {names}, got {value!r}")
+
+
+def to_toml(sections: dict) -> str:
+    """Write nested tables of dataclasses (or dicts of them) as TOML text."""
+    lines: list[str] = []
+
+    def emit(name: str, obj) -> None:
+        if dataclasses.is_dataclass(obj):
+            lines.append(f"[{name}]")
+            for field in dataclasses.fields(obj):
+                doc = _field_doc(type(obj), field.name)
+                value = _toml_value(getattr(obj, field.name))
+                lines.append(f"{field.name} = {value}" + (f"  # {doc}" if doc else ""))
+            lines.append("")
+        else:
+            for key, sub in obj.items():
+                emit(f"{name}.{key}", sub)
+
+    for name, obj in sections.items():
+        emit(name, obj)
+    return "\n".join(lines)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def _field_doc(cls, name: str) -> str:
+    """First line of the attribute docstring of a dataclass field (read from the source)."""
+    import inspect
+
+    try:
+        source = inspect.getsource(cls)
+    except (OSError, TypeError):
+        return ""
+    lines = source.splitlines()
+    for i, line in enumerate(lines[:-1]):
+        if line.strip().startswith(f"{name}:"):
+            nxt = lines[i + 1].strip()
+            if nxt.startswith('"""'):
+                return nxt.strip('"').strip().rstrip(".") if nxt.endswith('"""') else ""
+    return ""

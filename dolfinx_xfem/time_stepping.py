@@ -1,0 +1,176 @@
+"""Adaptive backward-Euler time loop: retry failed steps smaller, grow easy ones, stop at equilibrium.
+
+A step is accepted only if SNES converged and J > n_s0 everywhere (see
+:attr:`dolfinx_xfem.swelling.StepResult.accepted`); otherwise the state goes back to the last
+accepted one and the step is retried with Δt × ``cutback``. After a step that converged in at
+most ``easy_iterations`` Newton iterations, Δt grows by ``growth`` up to ``dt_max``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from dolfinx_xfem.materials import check_fields
+
+__all__ = ["StepRecord", "TimeStepping", "linear_ramp", "run_time_loop"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class TimeStepping:
+    """Parameters of the adaptive time loop (times in s)."""
+
+    end_time: float = 100.0
+    """Stop at this time even if equilibrium has not been reached [s]."""
+    initial_step: float = 0.01
+    """First Δt tried [s]."""
+    min_step: float = 1e-6
+    """Give up (RuntimeError) when a step smaller than this fails [s]."""
+    max_step: float = 10.0
+    """Δt never grows beyond this [s]."""
+    growth: float = 1.5
+    """Factor on Δt after an easy step [-]."""
+    cutback: float = 0.5
+    """Factor on Δt after a failed step [-]."""
+    easy_iterations: int = 5
+    """A step is easy when Newton needs at most this many iterations."""
+    equilibrium_tolerance: float = 1e-6
+    """Stop once the load is held and max|μ − μ_ex| <= this × |μ₀ − μ_ex| [-]; 0 never stops."""
+
+    def __post_init__(self):
+        check_fields(self, {
+            "end_time": {"low": 0.0},
+            "initial_step": {"low": 0.0},
+            "min_step": {"low": 0.0},
+            "max_step": {"low": 0.0},
+            "growth": {"low": 1.0, "low_open": False},
+            "cutback": {"low": 0.0, "high": 1.0},
+            "easy_iterations": {"low": 1, "low_open": False},
+            "equilibrium_tolerance": {"low": 0.0, "low_open": False},
+        })
+        if not self.min_step <= self.initial_step <= self.max_step:
+            raise ValueError("TimeStepping needs min_step <= initial_step <= max_step, got "
+                             f"{self.min_step}, {self.initial_step}, {self.max_step}")
+
+
+def linear_ramp(start: float, end: float, duration: float) -> Callable[[float], float]:
+    """Load that goes linearly from ``start`` at t = 0 to ``end`` at t = ``duration``, then holds.
+
+    ``duration = 0`` is a step: the value is ``end`` for every t > 0.
+    """
+    if duration < 0:
+        raise ValueError(f"ramp duration must be >= 0, got {duration}")
+
+    def value(t: float) -> float:
+        fraction = 1.0 if duration == 0 or t >= duration else t / duration
+        return start + (end - start) * fraction
+
+    value.hold_time = duration
+    return value
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class StepRecord:
+    """An accepted step, as passed to observers."""
+
+    index: int
+    time: float
+    dt: float
+    iterations: int
+    reason: str
+    attempts: int
+
+
+def run_time_loop(problem, load: Callable[[float], float], stepping: TimeStepping,
+                  observers: Sequence[Callable[[StepRecord], None]] = (),
+                  progress: bool = True, stop_times: Sequence[float] = ()) -> list[StepRecord]:
+    """Advance ``problem`` (a :class:`~dolfinx_xfem.swelling.SwellingProblem`) in time.
+
+    Args:
+        problem: the problem; its boundary chemical potential follows ``load(t)``.
+        load: boundary chemical potential as a function of time [MPa]; may carry an attribute
+            ``hold_time`` after which it is constant (steps are cut to land on it).
+        stepping: the time-loop parameters.
+        observers: called after every accepted step (output, history, plots).
+        progress: show a progress bar (rank 0, interactive terminals only).
+        stop_times: times the steps must land on (e.g. output times), besides ``hold_time``.
+
+    Returns:
+        The accepted steps.
+
+    Raises:
+        RuntimeError: if a step fails at Δt below ``stepping.min_step``.
+    """
+    comm = problem.mesh.comm
+    hold_time = getattr(load, "hold_time", 0.0)
+    landings = sorted({hold_time, *stop_times})
+    bath = problem.environment.bath_chemical_potential
+    load_scale = abs(problem.initial_chemical_potential - bath)
+    bar = _progress_bar(stepping.end_time, progress and comm.rank == 0)
+    t, dt, records, attempts = 0.0, stepping.initial_step, [], 0
+    try:
+        while t < stepping.end_time * (1 - 1e-12):
+            dt_try = min(dt, stepping.end_time - t)
+            for landing in landings:
+                if t * (1 + 1e-12) < landing < t + dt_try * (1 + 1e-9):
+                    dt_try = landing - t
+                    break
+            problem.boundary_chemical_potential.value = load(t + dt_try)
+            result = problem.solve_step(dt_try)
+            attempts += 1
+            if not result.accepted:
+                problem.reject()
+                why = result.reason if not result.converged else (
+                    f"J - n_s0 = {result.min_fluid_fraction:.3g} <= 0")
+                logger.info("t = %.6g s: step dt = %.3g s rejected (%s, %d Newton its); retrying "
+                            "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations,
+                            dt_try * stepping.cutback)
+                dt = dt_try * stepping.cutback
+                if dt < stepping.min_step:
+                    raise RuntimeError(f"time step fell below min_step = {stepping.min_step} s at "
+                                       f"t = {t} s ({why})")
+                continue
+            problem.accept()
+            t += dt_try
+            record = StepRecord(len(records), t, dt_try, result.iterations, result.reason,
+                                attempts)
+            attempts = 0
+            records.append(record)
+            logger.info("step %d: t = %.6g s, dt = %.3g s, %d Newton its, %s", record.index, t,
+                        dt_try, result.iterations, result.reason)
+            for observe in observers:
+                observe(record)
+            bar.update(dt_try)
+            if result.iterations <= stepping.easy_iterations:
+                dt = min(dt_try * stepping.growth, stepping.max_step)
+            if t >= hold_time and stepping.equilibrium_tolerance > 0:
+                distance = problem.max_chemical_potential_distance(bath)
+                if distance <= stepping.equilibrium_tolerance * load_scale:
+                    logger.info("swelling equilibrium at t = %.6g s: max|mu - mu_ex| = %.3g MPa",
+                                t, distance)
+                    break
+    finally:
+        bar.close()
+    return records
+
+
+class _NoBar:
+    def update(self, _):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress_bar(total: float, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="s", disable=None, leave=False,
+                bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
