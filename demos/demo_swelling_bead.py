@@ -32,7 +32,7 @@ from mpi4py import MPI
 from dolfinx_xfem.bead import load_bead_study, run_bead_study
 from dolfinx_xfem.logging_utils import configure_logging
 
-parser = argparse.ArgumentParser(description=__doc__)
+parser = argparse.ArgumentParser(description="The swelling hydrogel bead of Ding et al. 2019")
 parser.add_argument("--quick", action="store_true",
                     help="coarser mesh (0.02 mm in the shell instead of 0.01 mm)")
 parser.add_argument("--output", default="results/bead", help="output folder")

@@ -15,6 +15,7 @@ class RankZeroFilter(logging.Filter):
         self._rank = comm.rank
 
     def filter(self, record: logging.LogRecord) -> bool:
+        """True on rank 0."""
         return self._rank == 0
 
 

@@ -10,7 +10,6 @@ import csv
 import pathlib
 from collections.abc import Callable, Mapping
 
-import numpy as np
 import ufl
 
 from dolfinx_xfem._dolfinx import import_dolfinx
@@ -45,6 +44,7 @@ class HistoryWriter:
             self._file.flush()
 
     def __call__(self, record) -> None:
+        """Append the row of an accepted step."""
         row = {name: column(record) for name, column in self.columns.items()}
         self.rows.append(row)
         if self._file is not None:
@@ -112,6 +112,7 @@ class SwellingVTXOutput:
             f.interpolate(expr)
 
     def __call__(self, record) -> None:
+        """Write the state of an accepted step."""
         self.write(record.time)
 
     def write(self, time: float) -> None:
@@ -125,8 +126,3 @@ class SwellingVTXOutput:
         for writer in self.writers:
             writer.close()
 
-
-def function_values(f) -> np.ndarray:
-    """Owned values of a Function (for tests and plots)."""
-    n = f.function_space.dofmap.index_map.size_local * f.function_space.dofmap.index_map_bs
-    return f.x.array[:n]

@@ -1,5 +1,6 @@
-"""Pictures a person would rather look at than read: deformed fields (pyvista, off screen) and
-time histories (matplotlib). Rendering happens on rank 0 from data gathered over all ranks.
+"""Pictures: deformed fields (pyvista, off screen) and time histories (matplotlib).
+
+Rendering happens on rank 0 from data gathered over all ranks.
 """
 
 from __future__ import annotations

@@ -231,6 +231,7 @@ class SwellingProblem:
 
     def _create_bcs(self, mu_facets, constraints) -> list:
         W_u, W_mu = self.W.sub(0), self.W.sub(1)
+        self.mesh.topology.create_connectivity(1, 2)
         mu_dofs = fem.locate_dofs_topological(W_mu, 1, np.asarray(mu_facets, dtype=np.int32))
         if self.mesh.comm.allreduce(len(mu_dofs), op=MPI.SUM) == 0:
             raise ValueError("chemical_potential_facets is empty: the gel needs a boundary in "
@@ -284,7 +285,7 @@ class SwellingProblem:
         return self.mesh.comm.allreduce(fem.assemble_scalar(fem.form(form)), op=MPI.SUM)
 
     def max_chemical_potential_distance(self, value: float) -> float:
-        """max |μ − value| over the μ nodes of the mesh (global)."""
+        """Max |μ − value| over the μ nodes of the mesh (global)."""
         mu = self.w.x.array[self._owned_mu_dofs]
         local = float(np.max(np.abs(mu - value))) if mu.size else 0.0
         return self.mesh.comm.allreduce(local, op=MPI.MAX)

@@ -1,4 +1,4 @@
-"""Adaptive backward-Euler time loop: retry failed steps smaller, grow easy ones, stop at equilibrium.
+"""Adaptive backward-Euler time loop: retry failed steps, grow easy ones, stop at equilibrium.
 
 A step is accepted only if SNES converged and J > n_s0 everywhere (see
 :attr:`dolfinx_xfem.swelling.StepResult.accepted`); otherwise the state goes back to the last
@@ -11,8 +11,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Callable, Sequence
-
-import numpy as np
 
 from dolfinx_xfem.materials import check_fields
 

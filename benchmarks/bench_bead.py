@@ -1,0 +1,342 @@
+"""Benchmark of the swelling bead (:class:`dolfinx_xfem.bead.BeadStudy`) at several mesh sizes.
+
+What it measures, for each shell element size ``geometry.surface_size`` (interior size fixed):
+
+* the mesh: number of cells and of global degrees of freedom (P2 u x P1 mu);
+* the set-up wall time of :func:`dolfinx_xfem.bead.create_bead_problem` (gmsh mesh and its
+  distribution, forms and their JIT compilation, SNES/MUMPS solver creation), with the time spent
+  meshing and inside the FFCx JIT shown separately;
+* the adaptive backward-Euler loop (:func:`dolfinx_xfem.run_time_loop`) over a fixed simulated
+  interval (default 5 s with the paper's 1 s ramp, equilibrium stop off, no output), so every
+  mesh does the same physical work: the number of accepted steps, the mean wall time per
+  accepted step (the loop's wall time, which includes rejected attempts, over the accepted
+  steps; set-up and JIT are outside it), the mean Newton iterations per accepted step and the
+  total number of failed (rejected) attempts;
+* peak memory: the resident set size ``ru_maxrss``, max over MPI ranks (and summed, in the JSON);
+* ratios against the coarsest row of the same run: DOFs, time per step, and time per step per
+  DOF (1.0 means the cost grows linearly with the problem size).
+
+``ru_maxrss`` only grows within a process, so each mesh size runs in a fresh process: the parent
+launches ``mpiexec -n NP python bench_bead.py --single SIZE`` (the ``mpiexec`` next to
+``sys.executable``) once per size, reads the one JSON line each prints and prints the table. By
+default every size gets its own empty FFCx cache (``--jit-cache private``), so each set-up time
+includes the same full JIT compilation; ``--jit-cache shared`` uses the normal cache (then only
+the first run compiles). ``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default to 1 in the
+children so that ranks do not oversubscribe the cores.
+
+Run it (from the checkout, with the project's venv)::
+
+    .venv/bin/python benchmarks/bench_bead.py                      # 1 rank: 0.04, 0.02, 0.01 mm
+    .venv/bin/python benchmarks/bench_bead.py --np 2               # every size on 2 ranks
+    .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/bench_bead.py   # the same as --np 2
+    .venv/bin/python benchmarks/bench_bead.py --sizes 0.05 0.025 --end-time 2
+    .venv/bin/python benchmarks/bench_bead.py --single 0.02        # one size, one JSON line
+
+The measured wall times depend on the machine and its load; compare rows of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+RESULT_TAG = "BENCH_BEAD_RESULT "
+"""Prefix of the JSON line a ``--single`` run prints (rank 0), so the parent can find it."""
+
+DEFAULT_SIZES = (0.04, 0.02, 0.01)
+
+_MPI_SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS")
+_MPI_RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "MPI_LOCALRANKID")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="See the module docstring (top of this file) for what is timed and how.")
+    parser.add_argument("--sizes", type=float, nargs="+", default=list(DEFAULT_SIZES),
+                        metavar="H", help="shell element sizes geometry.surface_size [mm] "
+                        f"(default: {' '.join(map(str, DEFAULT_SIZES))})")
+    parser.add_argument("--interior-size", type=float, default=0.05, metavar="H",
+                        help="element size near the centre, geometry.interior_size [mm] "
+                        "(default: 0.05)")
+    parser.add_argument("--end-time", type=float, default=5.0, metavar="T",
+                        help="simulated interval [s] (default: 5)")
+    parser.add_argument("--ramp-time", type=float, default=1.0, metavar="T",
+                        help="duration of the load ramp [s] (default: 1)")
+    parser.add_argument("--np", type=int, default=None, metavar="N",
+                        help="MPI ranks of each run (default: the size of the MPI job this "
+                        "script was started in, 1 without mpiexec)")
+    parser.add_argument("--jit-cache", choices=("private", "shared"), default="private",
+                        help="private: an empty FFCx cache per size, every set-up compiles "
+                        "(default); shared: the user's normal cache")
+    parser.add_argument("--mpiexec", default=None, metavar="PATH",
+                        help="mpiexec to launch the runs with (default: the one next to "
+                        "sys.executable, else the one on PATH)")
+    parser.add_argument("--json", metavar="FILE", default=None,
+                        help="also write the collected rows to this JSON file")
+    parser.add_argument("--single", type=float, default=None, metavar="H",
+                        help="run one size in this process (under mpiexec for several ranks) "
+                        "and print one JSON line; used by the parent")
+    args = parser.parse_args(argv)
+    if any(h <= 0 for h in args.sizes) or args.interior_size <= 0:
+        parser.error("mesh sizes must be positive")
+    if args.end_time <= 0 or args.ramp_time < 0:
+        parser.error("--end-time must be positive and --ramp-time non-negative")
+    if args.np is not None and args.np < 1:
+        parser.error("--np must be >= 1")
+    return args
+
+
+# -- one mesh size, in this process ------------------------------------------------------------
+class _Stopwatch:
+    """Wraps a function and adds the wall time spent inside it to ``total`` (and counts calls)."""
+
+    def __init__(self, function):
+        self.function, self.total, self.calls = function, 0.0, 0
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.function(*args, **kwargs)
+        finally:
+            self.total += time.perf_counter() - start
+            self.calls += 1
+
+
+def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
+    """Set up and run the bead at one mesh size; return the row (on rank 0, else None)."""
+    import dataclasses
+
+    from dolfinx_xfem._dolfinx import import_dolfinx
+
+    dolfinx = import_dolfinx()  # the wheel's MPI and PETSc must load before mpi4py
+    from mpi4py import MPI
+
+    import dolfinx_xfem as dx
+    from dolfinx_xfem import bead
+
+    jit = dolfinx.jit
+    comm = MPI.COMM_WORLD
+    # Transparent timers: bead.create_bead_problem calls bead.create_bead_mesh, and every form
+    # and expression dolfinx compiles goes through dolfinx.jit.ffcx_jit.
+    mesh_timer = _Stopwatch(bead.create_bead_mesh)
+    jit_timer = _Stopwatch(jit.ffcx_jit)
+    bead.create_bead_mesh, jit.ffcx_jit = mesh_timer, jit_timer
+
+    with tempfile.TemporaryDirectory(prefix="bench_bead_") as scratch:
+        base = bead.BeadStudy()
+        study = dataclasses.replace(
+            base,
+            geometry=dataclasses.replace(base.geometry, surface_size=surface_size,
+                                         interior_size=args.interior_size),
+            loading=bead.Loading(ramp_time=args.ramp_time),
+            time=dataclasses.replace(base.time, end_time=args.end_time,
+                                     equilibrium_tolerance=0.0),
+            output=bead.OutputOptions(directory=str(pathlib.Path(scratch) / "bead"), vtx=False,
+                                      pictures=False))
+
+        comm.Barrier()
+        start = time.perf_counter()
+        problem, _, _ = bead.create_bead_problem(study, comm)
+        comm.Barrier()
+        setup = time.perf_counter() - start
+        setup_jit, setup_jit_calls = jit_timer.total, jit_timer.calls
+        jit_timer.total, jit_timer.calls = 0.0, 0  # from here on: JIT inside the time loop
+
+        dofmap = problem.W.dofmap
+        num_dofs = dofmap.index_map.size_global * dofmap.index_map_bs
+        num_cells = problem.mesh.topology.index_map(2).size_global
+
+        step_ends: list[float] = []
+        load = dx.linear_ramp(problem.initial_chemical_potential,
+                              study.environment.bath_chemical_potential,
+                              study.loading.ramp_time)
+        comm.Barrier()
+        loop_start = time.perf_counter()
+        records = dx.run_time_loop(problem, load, study.time,
+                                   [lambda record: step_ends.append(time.perf_counter())],
+                                   progress=False)
+        loop = time.perf_counter() - loop_start
+    step_times = [b - a for a, b in zip([loop_start, *step_ends[:-1]], step_ends, strict=True)]
+
+    max_over_ranks = {name: comm.allreduce(value, op=MPI.MAX) for name, value in {
+        "setup_s": setup, "mesh_s": mesh_timer.total, "loop_s": loop,
+        "max_step_s": max(step_times, default=0.0),
+        "first_step_s": step_times[0] if step_times else 0.0,
+        "jit_s": setup_jit, "jit_in_loop_s": jit_timer.total}.items()}
+    rss_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    rss_max = comm.allreduce(rss_kib, op=MPI.MAX)
+    rss_sum = comm.allreduce(rss_kib, op=MPI.SUM)
+    if comm.rank != 0:
+        return None
+    steps = len(records)
+    return {
+        "surface_size": surface_size,
+        "interior_size": args.interior_size,
+        "ranks": comm.size,
+        "cells": num_cells,
+        "dofs": num_dofs,
+        "simulated_time_s": records[-1].time if records else 0.0,
+        "steps": steps,
+        "setup_s": max_over_ranks["setup_s"],
+        "mesh_s": max_over_ranks["mesh_s"],
+        "jit_s": max_over_ranks["jit_s"],
+        "jit_calls": setup_jit_calls,
+        "loop_s": max_over_ranks["loop_s"],
+        "step_s": max_over_ranks["loop_s"] / steps if steps else float("nan"),
+        "first_step_s": max_over_ranks["first_step_s"],
+        "max_step_s": max_over_ranks["max_step_s"],
+        "jit_in_loop_s": max_over_ranks["jit_in_loop_s"],
+        "newton_per_step": sum(r.iterations for r in records) / steps if steps else float("nan"),
+        "failed_attempts": sum(r.attempts - 1 for r in records),
+        "peak_rss_mib_max": rss_max / 1024.0,
+        "peak_rss_mib_sum": rss_sum / 1024.0,
+    }
+
+
+def main_single(args: argparse.Namespace) -> int:
+    row = run_single(args.single, args)
+    if row is not None:
+        print(RESULT_TAG + json.dumps(row), flush=True)
+    return 0
+
+
+# -- the parent: one fresh process (group) per size, then the table ------------------------------
+def _mpi_job_size_and_rank() -> tuple[int, int]:
+    """Size and rank of the MPI job this process was launched in, from the launcher's variables
+    (without initialising MPI here); (1, 0) outside mpiexec."""
+    size = next((int(os.environ[v]) for v in _MPI_SIZE_VARIABLES if v in os.environ), 1)
+    rank = next((int(os.environ[v]) for v in _MPI_RANK_VARIABLES if v in os.environ), 0)
+    return size, rank
+
+
+def _child_environment(cache_dir: str | None) -> dict[str, str]:
+    """The environment of a run: without the enclosing MPI job's variables (so the child's own
+    mpiexec starts a new job), single-threaded BLAS unless set, and the chosen JIT cache."""
+    prefixes = ("PMI_", "PMIX_", "HYDRA_", "HYDI_", "MPIR_", "OMPI_", "MPI_LOCAL")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(prefixes)}
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if cache_dir is not None:
+        env["XDG_CACHE_HOME"] = cache_dir
+    return env
+
+
+def _find_mpiexec(explicit: str | None) -> str:
+    if explicit:
+        return explicit
+    beside = pathlib.Path(sys.executable).parent / "mpiexec"
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("mpiexec")
+    if found is None:
+        raise SystemExit("bench_bead.py: no mpiexec next to sys.executable or on PATH; "
+                         "give one with --mpiexec")
+    return found
+
+
+def run_size(surface_size: float, args: argparse.Namespace, ranks: int, mpiexec: str) -> dict:
+    """Run ``--single surface_size`` in a fresh ``mpiexec -n ranks`` job and return its row."""
+    command = [mpiexec, "-n", str(ranks), sys.executable, str(pathlib.Path(__file__).resolve()),
+               "--single", repr(surface_size), "--interior-size", repr(args.interior_size),
+               "--end-time", repr(args.end_time), "--ramp-time", repr(args.ramp_time)]
+    with tempfile.TemporaryDirectory(prefix="bench_bead_jit_") as cache:
+        env = _child_environment(cache if args.jit_cache == "private" else None)
+        start = time.perf_counter()
+        done = subprocess.run(command, env=env, capture_output=True, text=True, check=False)
+        elapsed = time.perf_counter() - start
+    rows = [json.loads(line[len(RESULT_TAG):]) for line in done.stdout.splitlines()
+            if line.startswith(RESULT_TAG)]
+    if done.returncode != 0 or len(rows) != 1:
+        tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-25:])
+        raise RuntimeError(f"surface size {surface_size} mm failed (exit code "
+                           f"{done.returncode}):\n{tail}")
+    rows[0]["process_wall_s"] = elapsed
+    return rows[0]
+
+
+COLUMNS = [
+    # header, row key or function of (row, baseline row), format
+    ("h [mm]", "surface_size", "{:g}"),
+    ("cells", "cells", "{:d}"),
+    ("DOFs", "dofs", "{:d}"),
+    ("steps", "steps", "{:d}"),
+    ("setup [s]", "setup_s", "{:.2f}"),
+    ("mesh [s]", "mesh_s", "{:.2f}"),
+    ("JIT [s]", "jit_s", "{:.2f}"),
+    ("s/step", "step_s", "{:.3f}"),
+    ("Newton/step", "newton_per_step", "{:.2f}"),
+    ("failed", "failed_attempts", "{:d}"),
+    ("RSS [MiB]", "peak_rss_mib_max", "{:.0f}"),
+    ("x DOFs", lambda r, b: r["dofs"] / b["dofs"], "{:.2f}"),
+    ("x s/step", lambda r, b: r["step_s"] / b["step_s"], "{:.2f}"),
+    ("x s/step/DOF", lambda r, b: (r["step_s"] / r["dofs"]) / (b["step_s"] / b["dofs"]),
+     "{:.2f}"),
+]
+
+
+def format_table(rows: list[dict]) -> str:
+    """The table; ratios are against the coarsest row (largest surface size)."""
+    baseline = max(rows, key=lambda r: r["surface_size"])
+    cells = [[header for header, _, _ in COLUMNS]]
+    for row in rows:
+        cells.append([fmt.format(key(row, baseline) if callable(key) else row[key])
+                      for _, key, fmt in COLUMNS])
+    widths = [max(len(line[i]) for line in cells) for i in range(len(COLUMNS))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def main_parent(args: argparse.Namespace) -> int:
+    job_size, job_rank = _mpi_job_size_and_rank()
+    if job_rank != 0:
+        return 0  # under mpiexec, rank 0 alone drives the runs (each with job_size ranks)
+    ranks = args.np if args.np is not None else job_size
+    mpiexec = _find_mpiexec(args.mpiexec)
+    sizes = sorted(set(args.sizes), reverse=True)
+    print(f"bead benchmark: surface sizes {' '.join(f'{h:g}' for h in sizes)} mm, interior "
+          f"size {args.interior_size:g} mm, {args.end_time:g} s simulated (ramp "
+          f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}",
+          flush=True)
+    start = time.perf_counter()
+    rows, failures = [], []
+    for h in sizes:
+        print(f"  running surface size {h:g} mm ...", file=sys.stderr, flush=True)
+        try:
+            rows.append(run_size(h, args, ranks, mpiexec))
+        except RuntimeError as err:
+            failures.append(str(err))
+            print(err, file=sys.stderr, flush=True)
+    total = time.perf_counter() - start
+    if rows:
+        jit_in_loop = max(r["jit_in_loop_s"] for r in rows)
+        print(f"\n{format_table(rows)}\n\n"
+              "setup = mesh + forms/JIT + solver creation (mesh and JIT are parts of it); "
+              "s/step = time-loop wall time\n(rejected attempts included) per accepted step; "
+              "times max over ranks; JIT inside the time loops: "
+              f"{jit_in_loop:.2f} s.\nRSS = peak ru_maxrss, max over ranks. x ... = ratio to "
+              f"the coarsest row (h = {max(r['surface_size'] for r in rows):g} mm).")
+    print(f"total benchmark wall time: {total:.1f} s", flush=True)
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    return 1 if failures else 0
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    if args.single is not None:
+        return main_single(args)
+    return main_parent(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

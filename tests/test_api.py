@@ -1,0 +1,46 @@
+"""The public API is what it says it is."""
+
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydrogel",
+           "dolfinx_xfem.materials", "dolfinx_xfem.swelling", "dolfinx_xfem.time_stepping",
+           "dolfinx_xfem.meshes", "dolfinx_xfem.bead", "dolfinx_xfem.output",
+           "dolfinx_xfem.plotting", "dolfinx_xfem.parameters", "dolfinx_xfem.cli",
+           "dolfinx_xfem.logging_utils"]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_all_names_exist(name):
+    module = importlib.import_module(name)
+    assert module.__doc__
+    for attr in module.__all__:
+        assert hasattr(module, attr), f"{name}.__all__ lists missing {attr}"
+
+
+def test_version_from_metadata():
+    import importlib.metadata
+
+    import dolfinx_xfem
+
+    assert dolfinx_xfem.__version__ == importlib.metadata.version("dolfinx_xfem")
+
+
+def test_wrong_dolfinx_gives_one_clear_error():
+    code = ("import sys, types; fake = types.ModuleType('dolfinx'); fake.__version__ = '0.9.0';"
+            "sys.modules['dolfinx'] = fake; sys.modules['dolfinx.fem'] = fake;"
+            "sys.modules['dolfinx.fem.petsc'] = fake;"
+            "import dolfinx_xfem")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode != 0
+    assert "dolfinx_xfem needs dolfinx 0.11" in result.stderr
+    assert "Found dolfinx 0.9.0" in result.stderr
+
+
+def test_cli_help():
+    result = subprocess.run([sys.executable, "-m", "dolfinx_xfem", "run", "--help"],
+                            capture_output=True, text=True, check=True)
+    assert "TOML" in result.stdout

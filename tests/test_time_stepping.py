@@ -1,0 +1,109 @@
+"""The adaptive loop's rules, on a scripted stand-in for the problem (no finite elements)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+import dolfinx_xfem as dx
+from dolfinx_xfem.swelling import StepResult
+
+
+@dataclasses.dataclass
+class _Constant:
+    value: float = 0.0
+
+
+@dataclasses.dataclass
+class ScriptedProblem:
+    """Fails (or loses all fluid) whenever dt exceeds the given limits; counts accept/reject."""
+
+    max_converging_dt: float = np.inf
+    max_fluid_keeping_dt: float = np.inf
+    iterations: int = 3
+    distance_from_bath: float = 1.0
+
+    def __post_init__(self):
+        self.mesh = type("Mesh", (), {"comm": MPI.COMM_SELF})()
+        self.environment = dx.Environment()
+        self.initial_chemical_potential = -0.35
+        self.boundary_chemical_potential = _Constant()
+        self.tried, self.accepted, self.rejected = [], 0, 0
+
+    def solve_step(self, dt):
+        self.tried.append(dt)
+        converged = dt <= self.max_converging_dt
+        margin = 0.1 if dt <= self.max_fluid_keeping_dt else -0.01
+        reason = "CONVERGED_FNORM_ABS" if converged else "DIVERGED_MAX_IT"
+        return StepResult(converged, self.iterations, reason, margin, np.zeros(1))
+
+    def accept(self):
+        self.accepted += 1
+
+    def reject(self):
+        self.rejected += 1
+
+    def max_chemical_potential_distance(self, value):
+        return self.distance_from_bath
+
+
+def test_failed_step_is_retried_smaller_and_never_accepted():
+    problem = ScriptedProblem(max_converging_dt=0.3)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=1.0, max_step=1.0, growth=1.0)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert problem.tried[:3] == [1.0, 0.5, 0.25]
+    assert all(r.dt <= 0.3 for r in records)
+    assert problem.rejected == 2 and records[0].attempts == 3
+    assert sum(r.dt for r in records) == pytest.approx(1.0)
+
+
+def test_step_that_squeezes_out_the_fluid_is_rejected():
+    problem = ScriptedProblem(max_fluid_keeping_dt=0.2)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.8, max_step=1.0)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert all(r.dt <= 0.2 for r in records)
+    assert problem.rejected >= 2
+
+
+def test_easy_steps_grow_up_to_max_step_and_land_on_the_ramp_end():
+    problem = ScriptedProblem(iterations=2)
+    stepping = dx.TimeStepping(end_time=10.0, initial_step=0.1, max_step=2.0, growth=2.0)
+    load = dx.linear_ramp(-0.35, 0.0, 1.0)
+    records = dx.run_time_loop(problem, load, stepping, progress=False, stop_times=[5.0])
+    times = [r.time for r in records]
+    assert 1.0 in times and 5.0 in times
+    assert max(r.dt for r in records) == pytest.approx(2.0)
+    assert records[-1].time == pytest.approx(10.0)
+    assert problem.boundary_chemical_potential.value == 0.0
+
+
+def test_hard_steps_do_not_grow():
+    problem = ScriptedProblem(iterations=9)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.1, max_step=1.0, easy_iterations=5)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert all(r.dt == pytest.approx(0.1) for r in records)
+
+
+def test_loop_stops_at_equilibrium():
+    problem = ScriptedProblem(distance_from_bath=1e-9)
+    stepping = dx.TimeStepping(end_time=100.0, initial_step=0.1, equilibrium_tolerance=1e-6)
+    records = dx.run_time_loop(problem, dx.linear_ramp(-0.35, 0.0, 0.5), stepping,
+                               progress=False)
+    assert records[-1].time == pytest.approx(0.5)
+
+
+def test_gives_up_below_min_step():
+    problem = ScriptedProblem(max_converging_dt=1e-9)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.1, min_step=1e-3)
+    with pytest.raises(RuntimeError, match="time step fell below min_step"):
+        dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert problem.accepted == 0
+
+
+def test_linear_ramp():
+    ramp = dx.linear_ramp(-0.4, 0.0, 2.0)
+    assert ramp(0.0) == -0.4 and ramp(1.0) == pytest.approx(-0.2) and ramp(3.0) == 0.0
+    assert dx.linear_ramp(-0.4, 0.0, 0.0)(1e-9) == 0.0
+    with pytest.raises(ValueError, match="ramp duration"):
+        dx.linear_ramp(0.0, 1.0, -1.0)
