@@ -284,6 +284,10 @@ class SwellingProblem:
         """Global value of a scalar UFL form (summed over ranks)."""
         return self.mesh.comm.allreduce(fem.assemble_scalar(fem.form(form)), op=MPI.SUM)
 
+    def chemical_potential_values(self) -> np.ndarray:
+        """A copy of the owned nodal values of μ."""
+        return self.w.x.array[self._owned_mu_dofs].copy()
+
     def max_chemical_potential_distance(self, value: float) -> float:
         """Max |μ − value| over the μ nodes of the mesh (global)."""
         mu = self.w.x.array[self._owned_mu_dofs]

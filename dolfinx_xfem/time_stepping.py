@@ -2,8 +2,13 @@
 
 A step is accepted only if SNES converged and J > n_s0 everywhere (see
 :attr:`dolfinx_xfem.swelling.StepResult.accepted`); otherwise the state goes back to the last
-accepted one and the step is retried with Δt × ``cutback``. After a step that converged in at
-most ``easy_iterations`` Newton iterations, Δt grows by ``growth`` up to ``dt_max``.
+accepted one and the step is retried with Δt × ``cutback``.
+
+Δt follows the local time error of backward Euler, estimated from the chemical potential:
+e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_pred the linear extrapolation of
+the two previous steps. A step with e > 2 × ``error_tolerance`` is retried smaller; otherwise
+the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does not grow after a step that
+needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
 """
 
 from __future__ import annotations
@@ -11,6 +16,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Callable, Sequence
+
+import numpy as np
+from mpi4py import MPI
 
 from dolfinx_xfem.materials import check_fields
 
@@ -39,6 +47,8 @@ class TimeStepping:
     """A step is easy when Newton needs at most this many iterations."""
     equilibrium_tolerance: float = 1e-6
     """Stop once the load is held and max|μ − μ_ex| <= this × |μ₀ − μ_ex| [-]; 0 never stops."""
+    error_tolerance: float = 2e-3
+    """Target local time error per step, relative to |μ₀ − μ_ex| [-]; 0 switches control off."""
 
     def __post_init__(self):
         check_fields(self, {
@@ -50,6 +60,7 @@ class TimeStepping:
             "cutback": {"low": 0.0, "high": 1.0},
             "easy_iterations": {"low": 1, "low_open": False},
             "equilibrium_tolerance": {"low": 0.0, "low_open": False},
+            "error_tolerance": {"low": 0.0, "low_open": False},
         })
         if not self.min_step <= self.initial_step <= self.max_step:
             raise ValueError("TimeStepping needs min_step <= initial_step <= max_step, got "
@@ -110,6 +121,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     bath = problem.environment.bath_chemical_potential
     load_scale = abs(problem.initial_chemical_potential - bath)
     bar = _progress_bar(stepping.end_time, progress and comm.rank == 0)
+    estimator = _TimeErrorEstimator(problem, load_scale)
     t, dt, records, attempts = 0.0, stepping.initial_step, [], 0
     try:
         while t < stepping.end_time * (1 - 1e-12):
@@ -121,19 +133,26 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             problem.boundary_chemical_potential.value = load(t + dt_try)
             result = problem.solve_step(dt_try)
             attempts += 1
-            if not result.accepted:
+            error = estimator.estimate(dt_try) if result.accepted else np.nan
+            factor = _error_factor(error, stepping)
+            too_inaccurate = result.accepted and error > 2 * stepping.error_tolerance > 0
+            if not result.accepted or too_inaccurate:
                 problem.reject()
-                why = result.reason if not result.converged else (
-                    f"J - n_s0 = {result.min_fluid_fraction:.3g} <= 0")
+                if too_inaccurate:
+                    why, dt = f"time error {error:.2g} > 2 x {stepping.error_tolerance:g}", (
+                        dt_try * factor)
+                else:
+                    why = result.reason if not result.converged else (
+                        f"J - n_s0 = {result.min_fluid_fraction:.3g} <= 0")
+                    dt = dt_try * stepping.cutback
                 logger.info("t = %.6g s: step dt = %.3g s rejected (%s, %d Newton its); retrying "
-                            "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations,
-                            dt_try * stepping.cutback)
-                dt = dt_try * stepping.cutback
+                            "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations, dt)
                 if dt < stepping.min_step:
                     raise RuntimeError(f"time step fell below min_step = {stepping.min_step} s at "
                                        f"t = {t} s ({why})")
                 continue
             problem.accept()
+            estimator.accept(dt_try, kink=abs(t + dt_try - hold_time) < 1e-12 * (1 + t))
             t += dt_try
             record = StepRecord(len(records), t, dt_try, result.iterations, result.reason,
                                 attempts)
@@ -144,8 +163,10 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             for observe in observers:
                 observe(record)
             bar.update(dt_try)
-            if result.iterations <= stepping.easy_iterations:
-                dt = min(dt_try * stepping.growth, stepping.max_step)
+            dt = dt_try * factor
+            if result.iterations > stepping.easy_iterations:
+                dt = min(dt, dt_try)
+            dt = min(dt, stepping.max_step)
             if t >= hold_time and stepping.equilibrium_tolerance > 0:
                 distance = problem.max_chemical_potential_distance(bath)
                 if distance <= stepping.equilibrium_tolerance * load_scale:
@@ -155,6 +176,44 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     finally:
         bar.close()
     return records
+
+
+def _error_factor(error: float, stepping: TimeStepping) -> float:
+    """Step-size factor from the time-error estimate (``growth`` when there is none)."""
+    if stepping.error_tolerance == 0 or not np.isfinite(error):
+        return stepping.growth
+    if error == 0:
+        return stepping.growth
+    return float(np.clip(0.9 * np.sqrt(stepping.error_tolerance / error), 0.2, stepping.growth))
+
+
+class _TimeErrorEstimator:
+    """Local error of backward Euler from the predictor–corrector difference in μ.
+
+    No estimate is available for the first step, nor for the first step after a kink in the
+    load (the end of the ramp), where the solution's rate jumps.
+    """
+
+    def __init__(self, problem, scale: float):
+        self.problem = problem
+        self.scale = scale if scale > 0 else 1.0
+        self.current = problem.chemical_potential_values()
+        self.rate = None
+        self.dt_prev = None
+
+    def estimate(self, dt: float) -> float:
+        if self.rate is None:
+            return np.nan
+        predicted = self.current + dt * self.rate
+        new = self.problem.chemical_potential_values()
+        local = float(np.max(np.abs(new - predicted))) if new.size else 0.0
+        difference = self.problem.mesh.comm.allreduce(local, op=MPI.MAX)
+        return dt / (dt + self.dt_prev) * difference / self.scale
+
+    def accept(self, dt: float, kink: bool) -> None:
+        new = self.problem.chemical_potential_values()
+        self.rate = None if kink else (new - self.current) / dt
+        self.current, self.dt_prev = new, dt
 
 
 class _NoBar:

@@ -23,6 +23,8 @@ class ScriptedProblem:
     max_fluid_keeping_dt: float = np.inf
     iterations: int = 3
     distance_from_bath: float = 1.0
+    solution: object = staticmethod(lambda t: np.zeros(1))
+    """μ(t) at the nodes that a step to time t produces (the exact solution)."""
 
     def __post_init__(self):
         self.mesh = type("Mesh", (), {"comm": MPI.COMM_SELF})()
@@ -30,9 +32,12 @@ class ScriptedProblem:
         self.initial_chemical_potential = -0.35
         self.boundary_chemical_potential = _Constant()
         self.tried, self.accepted, self.rejected = [], 0, 0
+        self.time, self.mu = 0.0, self.solution(0.0)
+        self._last_accepted = self.mu
 
     def solve_step(self, dt):
         self.tried.append(dt)
+        self.mu, self._trial_time = self.solution(self.time + dt), self.time + dt
         converged = dt <= self.max_converging_dt
         margin = 0.1 if dt <= self.max_fluid_keeping_dt else -0.01
         reason = "CONVERGED_FNORM_ABS" if converged else "DIVERGED_MAX_IT"
@@ -40,9 +45,14 @@ class ScriptedProblem:
 
     def accept(self):
         self.accepted += 1
+        self.time, self._last_accepted = self._trial_time, self.mu
 
     def reject(self):
         self.rejected += 1
+        self.mu = self._last_accepted
+
+    def chemical_potential_values(self):
+        return np.array(self.mu, dtype=float)
 
     def max_chemical_potential_distance(self, value):
         return self.distance_from_bath
@@ -107,3 +117,24 @@ def test_linear_ramp():
     assert dx.linear_ramp(-0.4, 0.0, 0.0)(1e-9) == 0.0
     with pytest.raises(ValueError, match="ramp duration"):
         dx.linear_ramp(0.0, 1.0, -1.0)
+
+
+def test_time_error_control_follows_the_solution():
+    """μ = μ₀ e^(−t/τ): steps stay small while μ changes fast and grow as it settles."""
+    mu0, tau = -0.35, 1.0
+    problem = ScriptedProblem(solution=lambda t: np.array([mu0 * np.exp(-t / tau)]),
+                              iterations=2)
+    tolerance = 1e-3
+    stepping = dx.TimeStepping(end_time=10.0, initial_step=1e-3, max_step=10.0, growth=2.0,
+                               error_tolerance=tolerance)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    times = np.array([0.0] + [r.time for r in records])
+    dts = np.diff(times)
+    # Local error of backward Euler on this ODE: dt²/2 |μ''| = dt²/2 |μ₀| e^(−t/τ)/τ².
+    local_error = 0.5 * dts**2 * np.exp(-times[:-1] / tau) / tau**2
+    assert np.all(local_error[2:] < 4 * tolerance)
+    assert dts[-1] > 10 * dts[3]  # grew as the solution settled
+    without = dx.run_time_loop(ScriptedProblem(solution=problem.solution, iterations=2),
+                               lambda t: 0.0, dataclasses.replace(stepping, error_tolerance=0.0),
+                               progress=False)
+    assert len(without) < len(records)  # control off: growth by Newton effort alone

@@ -1,0 +1,69 @@
+"""The bead study end to end: the CLI, its files, and output written as the run goes."""
+
+import csv
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_xfem.bead import BeadStudy, OutputOptions, bead_study_to_toml
+from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.output import HistoryWriter
+from dolfinx_xfem.time_stepping import StepRecord, TimeStepping
+
+
+def small_study(directory) -> BeadStudy:
+    return dataclasses.replace(
+        BeadStudy(),
+        geometry=BeadGeometry(surface_size=0.04, interior_size=0.08),
+        time=TimeStepping(end_time=6.0, initial_step=0.05, max_step=2.0,
+                          equilibrium_tolerance=0.0),
+        output=OutputOptions(directory=str(directory), picture_times=[1.0]))
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli")
+    study = root / "study.toml"
+    study.write_text(bead_study_to_toml(small_study(root / "out")))
+    result = subprocess.run([sys.executable, "-m", "dolfinx_xfem", "run", str(study),
+                             "--no-progress"], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    return root / "out", result
+
+
+def test_cli_writes_fields_history_and_pictures(cli_run):
+    out, result = cli_run
+    for name in ("history.csv", "bead_history.png", "bead_chemical_potential_t0001p0000.png",
+                 "bead_hoop_stress_t0001p0000.png", "bead_hoop_stress_t0006p0000.png"):
+        assert (out / name).stat().st_size > 1000 or name == "history.csv", name
+    for name in ("displacement.bp", "chemical_potential.bp", "stress.bp"):
+        assert (out / name / "md.idx").exists(), name
+    assert "step 0: t = 0.05 s" in result.stderr  # each step is logged with t, dt, its, reason
+    assert "Newton its, CONVERGED" in result.stderr
+
+
+def test_history_records_swelling(cli_run):
+    out, _ = cli_run
+    with open(out / "history.csv") as f:
+        rows = [{k: float(v) if k != "reason" else v for k, v in row.items()}
+                for row in csv.DictReader(f)]
+    times = np.array([r["time"] for r in rows])
+    radius = np.array([r["outer_radius"] for r in rows])
+    assert times[0] == 0.0 and times[-1] == pytest.approx(6.0)
+    assert 1.0 in times  # steps land on the end of the ramp
+    assert np.all(np.diff(radius) > 0)  # the bead takes up fluid and grows throughout
+    assert rows[-1]["boundary_chemical_potential"] == 0.0
+    assert rows[-1]["min_jacobian"] > 1.0
+    # The stiff shell is stretched in hoop tension by the swelling interior.
+    assert rows[-1]["shell_hoop_effective_stress"] > 0.1
+
+
+def test_history_is_on_disk_before_the_run_ends(tmp_path):
+    writer = HistoryWriter(tmp_path / "h.csv", MPI.COMM_SELF, {"time": lambda r: r.time})
+    writer(StepRecord(0, 0.5, 0.5, 2, "CONVERGED_FNORM_ABS", 1))
+    assert (tmp_path / "h.csv").read_text().splitlines() == ["time", "0.5"]
+    writer.close()
