@@ -296,6 +296,19 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _source_version() -> str:
+    """The git commit of this checkout ("+dirty" with uncommitted changes), if there is one."""
+    root = pathlib.Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, check=True,
+                                capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + ("+dirty" if dirty.strip() else "")
+
+
 def main_parent(args: argparse.Namespace) -> int:
     job_size, job_rank = _mpi_job_size_and_rank()
     if job_rank != 0:
@@ -305,8 +318,8 @@ def main_parent(args: argparse.Namespace) -> int:
     sizes = sorted(set(args.sizes), reverse=True)
     print(f"bead benchmark: surface sizes {' '.join(f'{h:g}' for h in sizes)} mm, interior "
           f"size {args.interior_size:g} mm, {args.end_time:g} s simulated (ramp "
-          f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}",
-          flush=True)
+          f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}, "
+          f"source {_source_version()}", flush=True)
     start = time.perf_counter()
     rows, failures = [], []
     for h in sizes:

@@ -25,6 +25,7 @@ import time
 import numpy as np
 import pytest
 import ufl
+from reference_laws import effective_stress, osmotic_pressure
 from scipy.optimize import brentq
 
 import dolfinx_xfem as dx
@@ -38,32 +39,17 @@ MATERIAL = dx.Material(shear_modulus=1.0)
 ENVIRONMENT = dx.Environment()
 
 
-# -- independent numpy model (paper eqs. 15 and 12) --------------------------------------------
-def effective_stress_np(F: np.ndarray, G: float, n_s0: float) -> np.ndarray:  # noqa: N803
-    """Cauchy effective stress of the compressible Neo-Hookean skeleton, eq. 15."""
-    J = np.linalg.det(F)  # noqa: N806
-    ln_j = np.log(J)
-    volumetric = -(1.0 / 6.0) * ln_j / J * G * (
-        -1.0 + 3.0 * (J + n_s0) / (n_s0 - J) + 3.0 * J * n_s0 * ln_j / (n_s0 - J) ** 2)
-    return volumetric * np.eye(3) + G / J * (F @ F.T - J ** (2.0 / 3.0) * np.eye(3))
-
-
-def osmotic_pressure_np(J: float, c_fc0: float, n_s0: float, c_ex: float, RT: float) -> float:  # noqa: N803
-    """Donnan osmotic pressure, eq. 12, with c_fc(J) = c_fc0 (1 − n_s0) / (J − n_s0)."""
-    c_fc = c_fc0 * (1.0 - n_s0) / (J - n_s0)
-    return RT * (np.sqrt(c_fc**2 + 4.0 * c_ex**2) - 2.0 * c_ex)
-
-
+# -- independent numpy model (paper eqs. 15 and 12, tests/reference_laws.py) ------------------
 def _uniaxial_laws(material: dx.Material, environment: dx.Environment):
     """σ_e,yy(ε) and π(ε) for F = diag(1, 1 + ε, 1)."""
     def sigma_yy(eps: float) -> float:
         F = np.diag([1.0, 1.0 + eps, 1.0])  # noqa: N806
-        return effective_stress_np(F, material.shear_modulus, material.solid_fraction)[1, 1]
+        return effective_stress(F, material.shear_modulus, material.solid_fraction)[1, 1]
 
     def pi(eps: float) -> float:
-        return osmotic_pressure_np(1.0 + eps, material.fixed_charge_density,
-                                   material.solid_fraction, environment.external_concentration,
-                                   environment.RT)
+        return osmotic_pressure(1.0 + eps, c_fc0=material.fixed_charge_density,
+                                c_ex=environment.external_concentration,
+                                n_s0=material.solid_fraction, RT=environment.RT)
 
     return sigma_yy, pi
 
