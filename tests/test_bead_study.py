@@ -67,3 +67,13 @@ def test_history_is_on_disk_before_the_run_ends(tmp_path):
     writer(StepRecord(0, 0.5, 0.5, 2, "CONVERGED_FNORM_ABS", 1))
     assert (tmp_path / "h.csv").read_text().splitlines() == ["time", "0.5"]
     writer.close()
+
+
+def test_demo_study_file_is_complete_and_valid():
+    import pathlib
+
+    from dolfinx_xfem.bead import load_bead_study
+
+    study = load_bead_study(pathlib.Path(__file__).parents[1] / "demos" / "bead.toml")
+    assert study.materials == BeadStudy().materials  # the paper's Table 1
+    assert study.geometry.surface_size == pytest.approx(0.01)
