@@ -78,12 +78,10 @@ class SwellingVTXOutput:
         problem.mesh.comm.barrier()
         self.problem = problem
         mesh = problem.mesh
-        self.u = problem.w.sub(0).collapse()
-        self.u.name = "displacement"
-        self.mu = problem.w.sub(1).collapse()
-        self.mu.name = "chemical_potential"
-        self._u_map = problem.W.sub(0).collapse()[1]
-        self._mu_map = problem.W.sub(1).collapse()[1]
+        V_u, self._u_map = problem.W.sub(0).collapse()
+        V_mu, self._mu_map = problem.W.sub(1).collapse()
+        self.u = fem.Function(V_u, name="displacement")
+        self.mu = fem.Function(V_mu, name="chemical_potential")
 
         scalar_space = fem.functionspace(mesh, ("DG", 1))
         tensor_space = fem.functionspace(mesh, ("DG", 1, (3, 3)))
