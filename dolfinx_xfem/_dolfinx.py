@@ -38,3 +38,14 @@ def package_version() -> str:
         return importlib.metadata.version("dolfinx_xfem")
     except importlib.metadata.PackageNotFoundError:
         return "0+unknown"
+
+
+def collapse(subspace):
+    """Collapse a sub-space: (space, map from its dofs to the parent's) as one int32 array.
+
+    dolfinx 0.11 returns the map as a list holding one array; this gives the array.
+    """
+    import numpy as np
+
+    space, dofs = subspace.collapse()
+    return space, np.asarray(dofs, dtype=np.int32).reshape(-1)

@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping
 
 import ufl
 
-from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
@@ -78,8 +78,8 @@ class SwellingVTXOutput:
         problem.mesh.comm.barrier()
         self.problem = problem
         mesh = problem.mesh
-        V_u, self._u_map = problem.W.sub(0).collapse()
-        V_mu, self._mu_map = problem.W.sub(1).collapse()
+        V_u, self._u_map = collapse(problem.W.sub(0))
+        V_mu, self._mu_map = collapse(problem.W.sub(1))
         self.u = fem.Function(V_u, name="displacement")
         self.mu = fem.Function(V_mu, name="chemical_potential")
 

@@ -18,7 +18,7 @@ import numpy as np
 import ufl
 from petsc4py import PETSc
 
-from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 from dolfinx_xfem.materials import Environment, Material, ParameterError
 from dolfinx_xfem.physics import hydrogel
 
@@ -179,9 +179,9 @@ class SwellingProblem:
 
         self._fluid_fraction = self.expression_at_quadrature_points(
             ufl.det(self.deformation_gradient) - mf["solid_fraction"], quadrature_degree)
-        _, mu_dofs = self.W.sub(1).collapse()
+        _, mu_dofs = collapse(self.W.sub(1))
         owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
-        self._owned_mu_dofs = np.asarray(mu_dofs)[np.asarray(mu_dofs) < owned]
+        self._owned_mu_dofs = mu_dofs[mu_dofs < owned]
         self.reset()
 
     # -- set-up helpers -----------------------------------------------------------------------

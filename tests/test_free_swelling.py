@@ -8,6 +8,7 @@ from reference_laws import effective_stress, osmotic_pressure
 from scipy.optimize import brentq
 
 import dolfinx_xfem as dx
+from dolfinx_xfem._dolfinx import collapse
 
 SIDE = 0.1  # mm
 
@@ -72,6 +73,6 @@ def test_stress_free_start_does_not_move():
     records = dx.run_time_loop(problem, lambda t: mu0, stepping, progress=False)
     assert len(records) >= 10
     u_max = problem.mesh.comm.allreduce(np.max(np.abs(problem.w.x.array[
-        problem.W.sub(0).collapse()[1]])), op=MPI.MAX)
+        collapse(problem.W.sub(0))[1]])), op=MPI.MAX)
     print(f"max |u| after {len(records)} steps at mu0: {u_max:.2e} mm")
     assert u_max < 1e-12

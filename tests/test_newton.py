@@ -5,6 +5,7 @@ import pytest
 from dolfinx import fem
 from mpi4py import MPI
 
+from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.bead import BeadStudy, create_bead_problem
 from dolfinx_xfem.meshes import BeadGeometry
 
@@ -49,8 +50,8 @@ def test_jacobian_taylor_remainder_is_second_order(swollen_bead):
     w = problem.w
     state = w.x.array.copy()
     direction = np.random.default_rng(7).standard_normal(state.size)
-    direction[problem.W.sub(0).collapse()[1]] *= 1e-3  # mm
-    direction[problem.W.sub(1).collapse()[1]] *= 1e-2  # MPa
+    direction[collapse(problem.W.sub(0))[1]] *= 1e-3  # mm
+    direction[collapse(problem.W.sub(1))[1]] *= 1e-2  # MPa
     R0 = fem.assemble_vector(residual).array.copy()
     J_direction = fem.assemble_matrix(jacobian).to_scipy() @ direction
     remainders = []

@@ -1,0 +1,146 @@
+"""Which nodes are enriched, which cells need cut-cell integration, and what each piece sees.
+
+Rules (per enriched field, DESIGN.md "Enrichment that keeps the sparsity fixed"):
+
+* H(x_i) of a node is 1 on Ω⁺ and for nodes within the tolerance of the crack, else 0;
+* a node is enriched if it belongs to a cell that the crack goes through (split, or along one
+  of its edges), its enrichment φ_i (H − H(x_i)) is not zero everywhere in its support, and it
+  does not lie on an element edge that holds a crack tip (so the jump closes there);
+* a cell needs cut-cell integration (an *XFEM cell*) if the enrichment of one of its enriched
+  nodes is not zero in it: it is split, or it lies on the other side than that node. Its pieces
+  are the sub-triangles of a split cell, or the whole cell with its side.
+
+Decisions on shared nodes are reduced over MPI ranks, so every rank agrees.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.xfem.cut import CutData
+from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
+
+dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
+
+__all__ = ["Enrichment"]
+
+
+class Enrichment:
+    """The enrichment of an :class:`EnrichedFunctionSpace` by the cracks of a :class:`CutData`.
+
+    Attributes:
+        xfem_cells: owned cells that need cut-cell integration.
+        pieces: per XFEM cell, a list of (triangle (3, 2) counter-clockwise, Heaviside side).
+        reference_pieces: the same triangles in the parent cell's reference coordinates.
+        shifts: per XFEM cell, per piece, per enriched field: (H_piece − H(x_i)) for the
+            cell's nodes in element order, 0 for nodes that are not enriched.
+        active: per enriched field, a bool array over the field's local nodes.
+        bcs: Dirichlet conditions fixing the enriched unknowns of the other nodes to zero.
+    """
+
+    def __init__(self, space: EnrichedFunctionSpace, cut: CutData):
+        self.space, self.cut = space, cut
+        W = space.space
+        mesh = W.mesh
+        num_owned = mesh.topology.index_map(2).size_local
+        num_cells = num_owned + mesh.topology.index_map(2).num_ghosts
+        split = np.zeros(num_cells, dtype=bool)
+        split[cut.sub_cell] = True
+        side = cut.cell_side
+        crack_cells = cut.crack_cells
+        self.active, self._node_side, self._dofmaps, self.bcs = [], [], [], []
+        nonzero_cells = np.zeros(num_cells, dtype=bool)
+        for field in space.enriched:
+            V, _ = collapse(W.sub(field))
+            dofmap = V.dofmap.list[:num_cells]
+            x = V.tabulate_dof_coordinates()[:, :2]
+            H = self._node_heaviside(cut, x)
+            candidate = np.zeros(len(x), dtype=bool)
+            candidate[dofmap[crack_cells].ravel()] = True
+            candidate &= ~self._on_tip_edges(cut, x)
+            # Enrichment of node i is non-zero in cell c if c is split or on the other side.
+            nonzero = split[:, None] | (side[:, None] != H[dofmap])
+            supported = np.zeros(len(x), dtype=bool)
+            np.logical_or.at(supported, dofmap[nonzero], True)
+            active = self._reduce_over_ranks(V, candidate & supported)
+            self.active.append(active)
+            self._node_side.append(H)
+            self._dofmaps.append(dofmap)
+            nonzero_cells |= np.any(nonzero & active[dofmap], axis=1)
+            self.bcs.append(self._zero_inactive(W, space.enriched_subspace(field), ~active))
+        self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
+        self._build_pieces(mesh, split)
+
+    @staticmethod
+    def _node_heaviside(cut: CutData, x: np.ndarray) -> np.ndarray:
+        """H(x_i) w.r.t. the nearest crack: 1 on Ω⁺ or within the tolerance, else 0."""
+        best = np.full(len(x), np.inf)
+        H = np.zeros(len(x), dtype=np.int8)
+        for crack in cut.cracks:
+            d = crack.signed_distance(x)
+            closer = np.abs(d) < best
+            best[closer] = np.abs(d[closer])
+            H[closer] = (d[closer] >= -cut.tolerance).astype(np.int8)
+        return H
+
+    @staticmethod
+    def _on_tip_edges(cut: CutData, x: np.ndarray) -> np.ndarray:
+        on = np.zeros(len(x), dtype=bool)
+        for a, b in cut.tip_edges:
+            e = b - a
+            s = np.clip((x - a) @ e / max(e @ e, 1e-300), 0.0, 1.0)
+            on |= np.linalg.norm(a + s[:, None] * e - x, axis=1) <= cut.tolerance
+        return on
+
+    @staticmethod
+    def _reduce_over_ranks(V, flags: np.ndarray) -> np.ndarray:
+        """Logical OR of a node flag over all ranks that hold the node."""
+        vec = dolfinx.la.vector(V.dofmap.index_map, 1)
+        vec.array[:] = flags.astype(np.float64)
+        vec.scatter_reverse(dolfinx.la.InsertMode.add)
+        vec.scatter_forward()
+        return vec.array > 0.5
+
+    @staticmethod
+    def _zero_inactive(W, subspace: int, inactive: np.ndarray):
+        V, to_parent = collapse(W.sub(subspace))
+        bs = V.dofmap.index_map_bs
+        nodes = np.nonzero(inactive)[0]
+        collapsed = (nodes[:, None] * bs + np.arange(bs)).ravel().astype(np.int32)
+        parent = to_parent[collapsed]
+        zero = fem.Function(V)
+        return fem.dirichletbc(zero, [parent, collapsed], W.sub(subspace))
+
+    def _build_pieces(self, mesh, split: np.ndarray) -> None:
+        cut = self.cut
+        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
+        by_cell: dict[int, list] = {}
+        for tri, cell, s in zip(cut.sub_triangles, cut.sub_cell, cut.sub_side, strict=True):
+            by_cell.setdefault(int(cell), []).append((tri, int(s)))
+        self.pieces, self.reference_pieces, self.shifts = [], [], []
+        for cell in self.xfem_cells:
+            x = geometry[cell]
+            if split[cell]:
+                pieces = by_cell[int(cell)]
+            else:
+                tri = x.copy()
+                if (tri[1, 0] - tri[0, 0]) * (tri[2, 1] - tri[0, 1]) < (
+                        tri[1, 1] - tri[0, 1]) * (tri[2, 0] - tri[0, 0]):
+                    tri = tri[[0, 2, 1]]
+                pieces = [(tri, int(cut.cell_side[cell]))]
+            J = np.array([x[1] - x[0], x[2] - x[0]]).T
+            Jinv = np.linalg.inv(J)
+            self.pieces.append(pieces)
+            self.reference_pieces.append([(tri - x[0]) @ Jinv.T for tri, _ in pieces])
+            self.shifts.append([[np.where(active[dofmap[cell]],
+                                          s - H[dofmap[cell]], 0).astype(np.float64)
+                                 for active, H, dofmap in zip(self.active, self._node_side,
+                                                              self._dofmaps, strict=True)]
+                                for _, s in pieces])
+
+    @property
+    def num_enriched_nodes(self) -> list[int]:
+        """Local (owned and ghost) enriched nodes per enriched field."""
+        return [int(a.sum()) for a in self.active]

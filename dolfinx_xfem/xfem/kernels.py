@@ -1,0 +1,176 @@
+"""Numba wrapper kernels: an FFCx kernel called on the pieces of a cut cell.
+
+For every piece T (sub-triangle, or the whole cell) of an XFEM cell K, the wrapper maps the
+parent's local unknowns to T's with a transfer matrix M_T and calls the FFCx kernel of the
+plain UFL form on T's coordinates:
+
+    A_K += M_Tᵀ A_T M_T,   b_K += M_Tᵀ b_T,   w_T = M_T w_K.
+
+For a nodal element, B[a, i] = φ_i^K(X_a) with X_a the a-th node of T in K's reference
+coordinates: exact, since φ_i^K restricted to T is a polynomial of the same degree. A blocked
+element takes B ⊗ I, a mixed element one block per sub-element. In an enriched space the
+standard block of a field also receives the enriched unknowns, weighted by the shift
+(H_T − H(x_i)) of each node, so that T sees the total field û + Σ φ_i (H_T − H(x_i)) ũ_i;
+the enriched block itself is mapped by B.
+
+Nothing physical happens here: the numbers come from the FFCx kernel of the user's form.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numba
+import numpy as np
+from ffcx.codegeneration.utils import get_void_pointer, numba_ufcx_kernel_signature
+from numba.core import types as nbtypes
+from numba.extending import intrinsic
+
+__all__ = ["SpaceTable", "build_cell_wrapper"]
+
+_DUMMY = np.zeros(1)
+_PTR = ctypes.POINTER(ctypes.c_double)
+_UFCX_KERNEL = ctypes.CFUNCTYPE(None, _PTR, _PTR, _PTR, _PTR, ctypes.POINTER(ctypes.c_int),
+                                ctypes.POINTER(ctypes.c_uint8), ctypes.c_void_p)
+
+
+@intrinsic
+def _data_pointer(typingctx, array):
+    """Pointer to the first element of a contiguous numba array."""
+    signature = nbtypes.CPointer(array.dtype)(array)
+
+    def codegen(context, builder, sig, args):
+        return context.make_array(sig.args[0])(context, builder, args[0]).data
+
+    return signature, codegen
+
+
+class SpaceTable:
+    """Rows (element, block size, offset, enriched partner offset, shift slot) of one space.
+
+    A plain space is one row; an enriched space has a row per sub-element.
+    """
+
+    def __init__(self, rows, dim: int):
+        self.rows = np.asarray(rows, dtype=np.int64).reshape(-1, 5)
+        self.dim = int(dim)
+
+
+@numba.njit(cache=True)
+def _transfer(M, rows, piece, element_dims, b_offsets, shift_offsets):
+    """Fill M (T's dofs × K's dofs) for one space from the piece record."""
+    M[:, :] = 0.0
+    for r in range(rows.shape[0]):
+        e, bs, off, partner, slot = rows[r, 0], rows[r, 1], rows[r, 2], rows[r, 3], rows[r, 4]
+        n = element_dims[e]
+        b0 = b_offsets[e]
+        for a in range(n):
+            for i in range(n):
+                B = piece[b0 + a * n + i]
+                for c in range(bs):
+                    M[off + a * bs + c, off + i * bs + c] = B
+                    if partner >= 0:
+                        M[off + a * bs + c, partner + i * bs + c] = B * piece[
+                            shift_offsets[slot] + i]
+
+
+def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
+                       coefficients: list[tuple[SpaceTable, int]], coefficient_size: int,
+                       index_offset: int, constants_offset: int, record_size: int,
+                       piece_size: int, max_pieces: int, element_dims: np.ndarray,
+                       b_offsets: np.ndarray, shift_offsets: np.ndarray):
+    """Compile the wrapper of one FFCx cell kernel (rank 0, 1 or 2).
+
+    Args:
+        kernel_address: address of the FFCx ``tabulate_tensor_float64``.
+        rank: number of arguments of the form.
+        arguments: the transfer table of each argument space.
+        coefficients: (table, offset in the packed coefficients) of each FFCx coefficient.
+        coefficient_size: length of the FFCx coefficients' packed data.
+        index_offset: position of the XFEM cell index (a DG0 coefficient) in the packed data.
+        constants_offset: position of the cut-data records in the packed constants.
+        record_size: length of one XFEM cell's record.
+        piece_size: length of one piece's block in a record.
+        max_pieces: pieces per record.
+        element_dims: number of nodes of each registered element.
+        b_offsets: where each element's transfer matrix starts in a piece block.
+        shift_offsets: where each enriched field's shifts start in a piece block.
+    """
+    kernel = _UFCX_KERNEL(kernel_address)
+    dims = [t.dim for t in arguments] + [1] * (2 - rank)
+    n0, n1 = dims[0], dims[1]
+    rows0 = arguments[0].rows if rank > 0 else np.zeros((0, 5), dtype=np.int64)
+    rows1 = arguments[1].rows if rank > 1 else np.zeros((0, 5), dtype=np.int64)
+    coef_rows = [t.rows for t, _ in coefficients]
+    coef_dims = np.array([t.dim for t, _ in coefficients] + [0], dtype=np.int64)
+    coef_offsets = np.array([o for _, o in coefficients] + [0], dtype=np.int64)
+    coef_row_start = np.cumsum([0] + [len(r) for r in coef_rows]).astype(np.int64)
+    coef_table = (np.concatenate(coef_rows) if coef_rows else
+                  np.zeros((0, 5), dtype=np.int64)).astype(np.int64)
+    num_coefficients = len(coefficients)
+    max_coef_dim = int(max([1] + [t.dim for t, _ in coefficients]))
+    element_dims = np.asarray(element_dims, dtype=np.int64)
+    b_offsets = np.asarray(b_offsets, dtype=np.int64)
+    shift_offsets = np.asarray(shift_offsets, dtype=np.int64)
+    w_size = max(coefficient_size, 1)
+
+    @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
+    def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
+        w = numba.carray(w_, (index_offset + 1,))
+        k = int(w[index_offset])
+        start = constants_offset + k * record_size
+        c = numba.carray(c_, (start + record_size,))
+        record = c[start:start + record_size]
+        A = numba.carray(A_, (n0, n1))
+        A_T = np.zeros((n0, n1))
+        M0 = np.zeros((n0, n0))
+        M1 = np.zeros((n1, n1))
+        Mc = np.zeros((max_coef_dim, max_coef_dim))
+        w_T = np.zeros(w_size)
+        coords = np.zeros((3, 3))
+        for p in range(int(record[0])):
+            piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
+            for v in range(3):
+                coords[v, 0] = piece[2 * v]
+                coords[v, 1] = piece[2 * v + 1]
+            for j in range(num_coefficients):
+                n = coef_dims[j]
+                _transfer(Mc[:n, :n], coef_table[coef_row_start[j]:coef_row_start[j + 1]],
+                          piece, element_dims, b_offsets, shift_offsets)
+                o = coef_offsets[j]
+                for a in range(n):
+                    s = 0.0
+                    for i in range(n):
+                        s += Mc[a, i] * w[o + i]
+                    w_T[o + a] = s
+            if rank > 0:
+                _transfer(M0, rows0, piece, element_dims, b_offsets, shift_offsets)
+            if rank > 1:
+                _transfer(M1, rows1, piece, element_dims, b_offsets, shift_offsets)
+            A_T[:, :] = 0.0
+            kernel(_data_pointer(A_T), _data_pointer(w_T), c_, _data_pointer(coords),
+                   local_index_, permutation_, get_void_pointer(_DUMMY))
+            if rank == 0:
+                A[0, 0] += A_T[0, 0]
+            elif rank == 1:
+                for i in range(n0):
+                    s = 0.0
+                    for a in range(n0):
+                        s += M0[a, i] * A_T[a, 0]
+                    A[i, 0] += s
+            else:
+                tmp = np.zeros((n0, n1))
+                for a in range(n0):
+                    for j in range(n1):
+                        s = 0.0
+                        for b in range(n1):
+                            s += A_T[a, b] * M1[b, j]
+                        tmp[a, j] = s
+                for i in range(n0):
+                    for j in range(n1):
+                        s = 0.0
+                        for a in range(n0):
+                            s += M0[a, i] * tmp[a, j]
+                        A[i, j] += s
+
+    return wrapper

@@ -1,0 +1,81 @@
+r"""Heaviside-enriched function spaces: standard fields and their enriched copies in one space.
+
+For fields f₀ … f_{m−1} (e.g. P2 displacement, P1 chemical potential) the enriched space is
+the dolfinx mixed space (f₀, …, f_{m−1}, f̃₀, …) with a full-mesh copy f̃ of every enriched
+field. The shifted-Heaviside enrichment (DESIGN.md)
+
+.. math:: u = \sum_i \phi_i \hat u_i + \sum_{i \in E} \phi_i (H(x) - H(x_i)) \tilde u_i
+
+vanishes outside the cells next to a crack, so only those need special integration, and the
+sparsity never changes as cracks grow: enriched unknowns of nodes that are not enriched are
+fixed to zero by Dirichlet conditions. On a crack, the jump of the field is
+[[u]] = Σ φ_i ũ_i, the enriched copy itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import basix.ufl
+import ufl
+
+from dolfinx_xfem._dolfinx import import_dolfinx
+
+dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
+
+__all__ = ["EnrichedFunctionSpace", "create_enriched_functionspace"]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnrichedFunctionSpace:
+    """A mixed space of standard fields and the enriched copies of some of them.
+
+    Attributes:
+        space: the dolfinx FunctionSpace (mixed element).
+        num_fields: number of standard fields m; sub-space i < m is field i.
+        enriched: indices of the enriched fields; sub-space m + k is the copy of
+            ``enriched[k]``.
+    """
+
+    space: fem.FunctionSpace
+    num_fields: int
+    enriched: tuple[int, ...]
+
+    def enriched_subspace(self, field: int) -> int:
+        """Index of the sub-space holding the enriched copy of ``field``."""
+        return self.num_fields + self.enriched.index(field)
+
+    def split(self, function):
+        """(standard fields, enriched fields) of a Function or Argument, as UFL expressions."""
+        parts = ufl.split(function)
+        return tuple(parts[: self.num_fields]), tuple(parts[self.num_fields:])
+
+
+def create_enriched_functionspace(mesh, elements: Sequence, enriched: Sequence[int] | None = None
+                                  ) -> EnrichedFunctionSpace:
+    """Create the enriched mixed space of ``elements`` (basix.ufl elements, one per field).
+
+    Args:
+        mesh: a triangle mesh with affine geometry.
+        elements: the standard fields' elements: Lagrange, scalar or blocked, degree <= 2.
+        enriched: which fields get a Heaviside enrichment (default: all).
+
+    Raises:
+        ValueError: for elements the cut-cell machinery cannot transfer exactly.
+    """
+    elements = list(elements)
+    enriched = tuple(range(len(elements)) if enriched is None else sorted(set(enriched)))
+    if not elements:
+        raise ValueError("create_enriched_functionspace needs at least one element")
+    for i, element in enumerate(elements):
+        scalar = element.sub_elements[0] if element.block_size > 1 else element
+        be = scalar.basix_element
+        if not (be.interpolation_is_identity and be.dof_transformations_are_identity):
+            raise ValueError(f"element {i} ({element}) is not supported: cut cells need a nodal "
+                             "element without dof transformations (Lagrange of degree <= 2)")
+    if any(not 0 <= k < len(elements) for k in enriched):
+        raise ValueError(f"enriched field indices {enriched} out of range 0..{len(elements) - 1}")
+    mixed = basix.ufl.mixed_element(elements + [elements[k] for k in enriched])
+    return EnrichedFunctionSpace(fem.functionspace(mesh, mixed), len(elements), enriched)

@@ -1,0 +1,99 @@
+"""Patch test: linear elasticity with a crack across a mesh that ignores it.
+
+Uniaxial stress along a straight crack leaves the crack faces traction-free, so the exact
+solution is affine on each side, u± = ε x + c±, with a jump c⁺ − c⁻ across the crack. With the
+outer boundary held at that field, XFEM must reproduce it to round-off: the discrete solution
+is û_i = u^{H(x_i)}(x_i) and ũ_i = c⁺ − c⁻ at enriched nodes.
+"""
+
+import basix.ufl
+import dolfinx
+import numpy as np
+import pytest
+import scipy.sparse.linalg
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
+E, NU = 1.0, 0.3
+LMBDA, MU = E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 * (1 + NU))
+
+
+def sigma(u):
+    eps = ufl.sym(ufl.grad(u))
+    return 2 * MU * eps + LMBDA * ufl.tr(eps) * ufl.Identity(2)
+
+
+def exact_strain(t):
+    """Strain of σ = t⊗t (unit uniaxial stress along the crack), inverting σ = 2μ ε + λ tr ε I."""
+    s = np.outer(t, t)
+    tr_eps = np.trace(s) / (2 * MU + 2 * LMBDA)
+    return (s - LMBDA * tr_eps * np.eye(2)) / (2 * MU)
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+@pytest.mark.parametrize("angle", [0.3, 1.1, 2.5])
+def test_patch_test_reproduces_affine_fields_with_a_jump(degree, angle):
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 7, 7)
+    t = np.array([np.cos(angle), np.sin(angle)])
+    n = np.array([-t[1], t[0]])
+    centre = np.array([0.52, 0.47])
+    crack = Crack([centre - 2 * t, centre + 2 * t])
+    cut = compute_cut(mesh, crack)
+    element = basix.ufl.element("P", "triangle", degree, shape=(2,))
+    space = create_enriched_functionspace(mesh, [element])
+    enrichment = Enrichment(space, cut)
+    W = space.space
+    (u,), _ = space.split(ufl.TrialFunction(W))
+    (v,), _ = space.split(ufl.TestFunction(W))
+    a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
+
+    eps = exact_strain(t)
+    jump = np.array([0.013, -0.021])
+    V, std_map = collapse(W.sub(0))
+    Vt, enr_map = collapse(W.sub(1))
+    x = V.tabulate_dof_coordinates()[:, :2]
+    H = (((x - centre) @ n) >= -cut.tolerance).astype(float)
+    exact_std = (x @ eps.T) + H[:, None] * jump  # u^{H(x_i)}(x_i), c⁻ = 0
+    active = enrichment.active[0]
+    exact_enr = np.where(active[:, None], jump, 0.0)
+    exact = np.zeros(W.dofmap.index_map.size_local * W.dofmap.index_map_bs)
+    exact[std_map] = exact_std.ravel()
+    exact[enr_map] = exact_enr.ravel()
+
+    mesh.topology.create_connectivity(1, 2)
+    boundary = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    fixed = []
+    for sub in (0, 1):
+        dofs = fem.locate_dofs_topological(W.sub(sub), 1, boundary)
+        fixed.append(dofs)
+    fixed = np.unique(np.concatenate(fixed + [bc.dof_indices()[0] for bc in enrichment.bcs]))
+
+    A = fem.assemble_matrix(a).to_scipy().tocsr()
+    free = np.setdiff1d(np.arange(A.shape[0]), fixed)
+    # Consistency, independent of any solve: the exact field satisfies the discrete equations.
+    residual = np.max(np.abs((A @ exact)[free])) / abs(A).max() / np.max(np.abs(exact))
+    # The solve, with symmetric diagonal scaling (as MUMPS does): the error is round-off
+    # amplified by the scaled condition number, which small cut pieces make large.
+    A_ff = A[free][:, free]
+    d = 1.0 / np.sqrt(np.abs(A_ff.diagonal()))
+    scaled = scipy.sparse.diags(d) @ A_ff @ scipy.sparse.diags(d)
+    rhs = -A[free][:, fixed] @ exact[fixed]
+    solution = exact.copy()
+    solution[free] = d * scipy.sparse.linalg.spsolve(scaled.tocsc(), d * rhs)
+    error = np.max(np.abs(solution - exact)) / np.max(np.abs(exact))
+    condition = np.linalg.cond(scaled.toarray())
+    print(f"P{degree}, angle {angle}: {len(enrichment.xfem_cells)} XFEM cells, "
+          f"{active.sum()} enriched nodes, relative residual {residual:.1e}, relative error "
+          f"{error:.1e}, scaled condition number {condition:.1e}")
+    assert len(enrichment.xfem_cells) > 5
+    # Each residual entry sums O(100) products of size |A| |x|: round-off is ~1e-14; 1e-12
+    # leaves room for other angles and meshes, far below any discretisation error.
+    assert residual < 1e-12
+    assert error < 10 * np.finfo(float).eps * condition
