@@ -172,7 +172,9 @@ def form(ufl_form: ufl.Form, enrichment: Enrichment, *, form_compiler_options: d
                                if ufcx_integral.enabled_coefficients[j]], dtype=np.int8)
             entities = np.asarray(cpp.domains(integral_type, i), dtype=np.int32)
             if integral_type != fem.IntegralType.cell:
-                cells = entities.reshape(-1, 2)[:, 0] if entities.size else entities
+                # (cell, local facet) pairs, one pair per facet and side
+                cells = entities.reshape(-1, 2)[:, 0]
+                entities = np.ascontiguousarray(entities.ravel())
                 if np.isin(cells, enrichment.xfem_cells).any():
                     raise NotImplementedError("facet integrals on cells next to a crack are not "
                                               "supported yet")
