@@ -1,0 +1,72 @@
+"""Growing a crack between solves: the old field is kept exactly, and the result is the same as
+a fresh set-up with the final crack."""
+
+import basix.ufl
+import numpy as np
+import ufl
+from mpi4py import MPI
+from test_xfem_conforming import MOUTH, boundary_conditions, sigma, solve
+
+import dolfinx
+from dolfinx import fem
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
+N = 16
+FIRST_TIP = np.array([0.375, 0.5125])
+FINAL_TIP = np.array([0.5, 0.55])  # both on vertical grid lines of the N = 16 mesh
+
+
+def setup():
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, N, N)
+    space = create_enriched_functionspace(
+        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
+    return mesh, space
+
+
+def forms(mesh, space, crack):
+    enrichment = Enrichment(space, compute_cut(mesh, crack))
+    W = space.space
+    (u,), _ = space.split(ufl.TrialFunction(W))
+    (v,), _ = space.split(ufl.TestFunction(W))
+    bcs, ds_top = boundary_conditions(mesh, W.sub(0))
+    traction = fem.Constant(mesh, np.array([0.0, 1.0]))
+    a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
+    L = xfem_form(ufl.dot(traction, v) * ds_top, enrichment)
+    return enrichment, a, L, bcs + enrichment.bcs
+
+
+def field_norms(space, enrichment, w):
+    """∫ u·u and ∫ ∇u:∇u of the total field, integrated piece by piece."""
+    (u,), _ = space.split(w)
+    return [fem.assemble_scalar(xfem_form(q * ufl.dx, enrichment))
+            for q in (ufl.dot(u, u), ufl.inner(ufl.grad(u), ufl.grad(u)))]
+
+
+def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up():
+    mesh, space = setup()
+    direction = (FINAL_TIP - MOUTH) / np.linalg.norm(FINAL_TIP - MOUTH)
+    first = Crack([MOUTH - 0.1 * direction, FIRST_TIP])
+    enrichment, a, L, bcs = forms(mesh, space, first)
+    w = solve(a, L, bcs, space.space)
+    before = field_norms(space, enrichment, w)
+
+    grown = first.grow(FINAL_TIP)
+    enrichment2, a2, L2, bcs2 = forms(mesh, space, grown)
+    assert len(enrichment2.xfem_cells) > len(enrichment.xfem_cells)
+    newly = enrichment2.active[0] & ~enrichment.active[0]
+    assert newly.any()
+    # The same unknowns, the new enriched ones at zero, are the same field on the grown crack.
+    after = field_norms(space, enrichment2, w)
+    print(f"field norms before growth {before}, after {after}")
+    np.testing.assert_allclose(after, before, rtol=1e-12)
+
+    w_grown = solve(a2, L2, bcs2, space.space)
+    mesh_f, space_f = setup()
+    _, a3, L3, bcs3 = forms(mesh_f, space_f, Crack([MOUTH - 0.1 * direction, FINAL_TIP]))
+    w_fresh = solve(a3, L3, bcs3, space_f.space)
+    difference = np.max(np.abs(w_grown.x.array - w_fresh.x.array))
+    print(f"grown vs fresh: max dof difference {difference:.2e}")
+    assert difference < 1e-10 * np.max(np.abs(w_fresh.x.array))

@@ -1,0 +1,29 @@
+"""XFEM on 1 and 2 MPI ranks gives the same solution (the plate with an inclined edge crack)."""
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+HERE = pathlib.Path(__file__).parent
+MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
+
+
+def run(ranks: int) -> dict:
+    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", str(ranks),
+                             sys.executable, str(HERE / "xfem_plate_script.py")],
+                            check=True, capture_output=True, text=True, timeout=600, cwd=HERE)
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.mpi
+def test_xfem_plate_same_on_1_and_2_ranks():
+    serial, parallel = run(1), run(2)
+    print(f"1 rank: {serial}\n2 ranks: {parallel}")
+    assert serial["xfem_cells"] == parallel["xfem_cells"] > 10
+    assert parallel["energy"] == pytest.approx(serial["energy"], rel=1e-10)
+    np.testing.assert_allclose(parallel["opening"], serial["opening"], rtol=1e-10)
+    np.testing.assert_allclose(parallel["norms"], serial["norms"], rtol=1e-10)

@@ -1,0 +1,51 @@
+"""The XFEM plate of test_xfem_conforming on COMM_WORLD; prints energy and mouth opening."""
+
+import json
+
+import basix.ufl
+import numpy as np
+import ufl
+from mpi4py import MPI
+from test_xfem_conforming import MOUTH, TIP, boundary_conditions, sigma, solve
+
+import dolfinx
+from dolfinx import fem
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
+comm = MPI.COMM_WORLD
+mesh = dolfinx.mesh.create_unit_square(comm, 16, 16)
+direction = (TIP - MOUTH) / np.linalg.norm(TIP - MOUTH)
+cut = compute_cut(mesh, Crack([MOUTH - 0.1 * direction, TIP]))
+space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
+enrichment = Enrichment(space, cut)
+W = space.space
+(u,), _ = space.split(ufl.TrialFunction(W))
+(v,), _ = space.split(ufl.TestFunction(W))
+bcs, ds_top = boundary_conditions(mesh, W.sub(0))
+traction = fem.Constant(mesh, np.array([0.0, 1.0]))
+a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
+L = xfem_form(ufl.dot(traction, v) * ds_top, enrichment)
+w = solve(a, L, bcs + enrichment.bcs, W)
+(uh,), _ = space.split(w)
+energy = comm.allreduce(0.5 * fem.assemble_scalar(fem.form(ufl.dot(traction, uh) * ds_top)))
+norms = [comm.allreduce(fem.assemble_scalar(xfem_form(q * ufl.dx, enrichment)))
+         for q in (ufl.dot(uh, uh), ufl.inner(ufl.grad(uh), ufl.grad(uh)))]
+jump_space, jump_map = collapse(W.sub(1))
+jump = fem.Function(jump_space)
+jump.x.array[:] = w.x.array[jump_map]
+p = np.array([[*MOUTH, 0.0]])
+tree = dolfinx.geometry.bb_tree(mesh, 2)
+cells = dolfinx.geometry.compute_colliding_cells(
+    mesh, dolfinx.geometry.compute_collisions_points(tree, p), p).links(0)
+cells = cells[cells < mesh.topology.index_map(2).size_local]
+local = jump.eval(p, cells[:1]) if len(cells) else np.zeros(2)
+found = comm.allreduce(int(len(cells) > 0))
+opening = comm.allreduce(local) / found
+num_xfem = comm.allreduce(len(enrichment.xfem_cells))
+if comm.rank == 0:
+    print(json.dumps({"energy": energy, "opening": list(opening), "norms": norms,
+                      "xfem_cells": num_xfem}))
