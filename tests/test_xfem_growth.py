@@ -2,13 +2,13 @@
 a fresh set-up with the final crack."""
 
 import basix.ufl
+import dolfinx
 import numpy as np
 import ufl
+from dolfinx import fem
 from mpi4py import MPI
 from test_xfem_conforming import MOUTH, boundary_conditions, sigma, solve
 
-import dolfinx
-from dolfinx import fem
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form as xfem_form

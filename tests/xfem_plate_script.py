@@ -3,13 +3,13 @@
 import json
 
 import basix.ufl
+import dolfinx
 import numpy as np
 import ufl
+from dolfinx import fem
 from mpi4py import MPI
 from test_xfem_conforming import MOUTH, TIP, boundary_conditions, sigma, solve
 
-import dolfinx
-from dolfinx import fem
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment

@@ -1,0 +1,94 @@
+"""The cracked solution as a person sees it: the total, discontinuous field on a split mesh.
+
+Cells away from the cracks keep their vertices; an XFEM cell is replaced by its pieces, each
+carrying the total field of its own side, û + Σ φ_i (H_piece − H(x_i)) ũ_i, so that a warped
+picture shows the crack opened. Values are evaluated at the piece vertices (for P2 fields the
+picture is piecewise linear on the pieces).
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.xfem.enrichment import Enrichment
+
+dolfinx = import_dolfinx()
+from mpi4py import MPI  # noqa: E402
+
+__all__ = ["create_split_grid", "plot_crack_paths"]
+
+
+def create_split_grid(enrichment: Enrichment, w, field: int = 0):
+    """Triangles of the split mesh and the total field of ``field`` at their vertices.
+
+    Returns:
+        ``(points (n, 2), triangles (m, 3), values (n, block size))`` for this rank's owned
+        cells; gather them for a picture of the whole mesh.
+    """
+    space = enrichment.space
+    W = space.space
+    mesh = W.mesh
+    V, std_map = collapse(W.sub(field))
+    bs = V.dofmap.index_map_bs
+    num_owned = mesh.topology.index_map(2).size_local
+    dofmap = V.dofmap.list[:num_owned]
+    values_std = w.x.array[std_map].reshape(-1, bs)
+    values_enr = None
+    if field in space.enriched:
+        _, enr_map = collapse(W.sub(space.enriched_subspace(field)))
+        values_enr = w.x.array[enr_map].reshape(-1, bs)
+        slot = space.enriched.index(field)
+    element = V.ufl_element()
+    scalar = element.sub_elements[0] if element.block_size > 1 else element
+    basix_element = scalar.basix_element
+    geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:num_owned, :, :2]
+
+    plain = np.setdiff1d(np.arange(num_owned), enrichment.xfem_cells)
+    points = [geometry[plain].reshape(-1, 2)]
+    values = [values_std[dofmap[plain, :3]].reshape(-1, bs)]  # Lagrange: vertices come first
+    for k, cell in enumerate(enrichment.xfem_cells):
+        for (tri, _), X, shift in zip(enrichment.pieces[k], enrichment.reference_pieces[k],
+                                      enrichment.shifts[k], strict=True):
+            phi = basix_element.tabulate(0, X)[0, :, :, 0]  # (3 vertices, nodes)
+            total = values_std[dofmap[cell]]
+            if values_enr is not None:
+                total = total + shift[slot][:, None] * values_enr[dofmap[cell]]
+            points.append(tri)
+            values.append(phi @ total)
+    points = np.concatenate(points)
+    triangles = np.arange(len(points)).reshape(-1, 3)
+    return points, triangles, np.concatenate(values)
+
+
+def plot_crack_paths(cut, filename: str | pathlib.Path, mesh=None, title: str = "crack paths"):
+    """Plot the cracks (as analysed: tips on element edges) over the mesh, on rank 0."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    comm = mesh.comm if mesh is not None else MPI.COMM_WORLD
+    edges = None
+    if mesh is not None:
+        num_owned = mesh.topology.index_map(2).size_local
+        xy = mesh.geometry.x[mesh.geometry.dofmaps[0]][:num_owned, :, :2]
+        edges = comm.gather(xy, root=0)
+    if comm.rank != 0:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if edges is not None:
+        for xy in edges:
+            for tri in xy:
+                ax.fill(tri[:, 0], tri[:, 1], fill=False, lw=0.2, color="0.7")
+    for crack in cut.cracks:
+        ax.plot(crack.points[:, 0], crack.points[:, 1], "-o", lw=2, ms=3, label=crack.name)
+    ax.set_aspect("equal")
+    ax.set_title(title)
+    ax.legend(loc="best")
+    filename = pathlib.Path(filename)
+    fig.savefig(filename, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return filename
