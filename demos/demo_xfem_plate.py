@@ -62,6 +62,7 @@ lmbda, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
 
 
 def sigma(u):
+    """Cauchy stress of linear isotropic elasticity."""
     eps = ufl.sym(ufl.grad(u))
     return 2 * mu * eps + lmbda * ufl.tr(eps) * ufl.Identity(2)
 
