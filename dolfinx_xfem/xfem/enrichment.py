@@ -38,6 +38,9 @@ class Enrichment:
             cell's nodes in element order, 0 for nodes that are not enriched.
         active: per enriched field, a bool array over the field's local nodes.
         bcs: Dirichlet conditions fixing the enriched unknowns of the other nodes to zero.
+        interface_cells: owned cells that integrate a crack segment, with
+        interface_pieces, interface_reference, interface_shifts: their pieces (see
+            :meth:`_build_interface`), laid out like ``pieces``.
     """
 
     def __init__(self, space: EnrichedFunctionSpace, cut: CutData):
@@ -72,6 +75,7 @@ class Enrichment:
             self.bcs.append(self._zero_inactive(W, space.enriched_subspace(field), ~active))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
         self._build_pieces(mesh, split)
+        self._build_interface(mesh)
 
     @staticmethod
     def _node_heaviside(cut: CutData, x: np.ndarray) -> np.ndarray:
@@ -139,6 +143,36 @@ class Enrichment:
                                  for active, H, dofmap in zip(self.active, self._node_side,
                                                               self._dofmaps, strict=True)]
                                 for _, s in pieces])
+
+    def _build_interface(self, mesh) -> None:
+        """One piece per owned crack segment, for interface integrals.
+
+        The piece is a triangle on the − side whose facet 0 is the segment, so that its outward
+        normal is the crack normal (towards Ω⁺); its shifts give the average
+        ⟨u⟩ = û + Σ φ_i (½ − H(x_i)) ũ_i on the standard block.
+        """
+        cut = self.cut
+        num_owned = mesh.topology.index_map(2).size_local
+        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
+        owned = cut.segment_cell < num_owned
+        self.interface_cells = cut.segment_cell[owned].astype(np.int32)
+        if len(np.unique(self.interface_cells)) != len(self.interface_cells):
+            raise RuntimeError("a cell holds more than one crack segment")
+        self.interface_pieces, self.interface_reference, self.interface_shifts = [], [], []
+        for (p, q), cell in zip(cut.segments[owned], self.interface_cells, strict=True):
+            t = q - p
+            normal = np.array([-t[1], t[0]])
+            r = 0.5 * (p + q) - 0.5 * np.sqrt(3.0) * normal
+            tri = np.array([r, p, q])
+            x = geometry[cell]
+            Jinv = np.linalg.inv(np.array([x[1] - x[0], x[2] - x[0]]).T)
+            self.interface_pieces.append([(tri, -1)])
+            self.interface_reference.append([(tri - x[0]) @ Jinv.T])
+            self.interface_shifts.append([[np.where(active[dofmap[cell]],
+                                                    0.5 - H[dofmap[cell]], 0.0)
+                                           for active, H, dofmap in zip(
+                                               self.active, self._node_side, self._dofmaps,
+                                               strict=True)]])
 
     @property
     def num_enriched_nodes(self) -> list[int]:

@@ -91,14 +91,13 @@ class _Layout:
         return SpaceTable([[self._index[_element_key(element)], element.block_size, 0, -1, -1]],
                           element.dim)
 
-    def records(self, enrichment: Enrichment) -> np.ndarray:
-        """The cut-data records of the XFEM cells, one row each."""
-        out = np.zeros((len(enrichment.xfem_cells), self.record_size))
-        for k, (pieces, ref, shifts) in enumerate(zip(enrichment.pieces,
-                                                      enrichment.reference_pieces,
-                                                      enrichment.shifts, strict=True)):
+    def records(self, pieces_per_cell, reference_per_cell, shifts_per_cell) -> np.ndarray:
+        """The cut-data records, one per cell: pieces, their transfer matrices and shifts."""
+        out = np.zeros((len(pieces_per_cell), self.record_size))
+        for k, (pieces, ref, shifts) in enumerate(zip(pieces_per_cell, reference_per_cell,
+                                                      shifts_per_cell, strict=True)):
             if len(pieces) > MAX_PIECES:
-                raise RuntimeError(f"cell {enrichment.xfem_cells[k]} has {len(pieces)} pieces")
+                raise RuntimeError(f"a cut cell has {len(pieces)} pieces")
             out[k, 0] = len(pieces)
             for p, ((tri, _), X, shift) in enumerate(zip(pieces, ref, shifts, strict=True)):
                 base = 1 + p * self.piece_size
@@ -116,94 +115,157 @@ class _Layout:
         return out.ravel()
 
 
-def form(ufl_form: ufl.Form, enrichment: Enrichment, *, form_compiler_options: dict | None = None,
-         jit_options: dict | None = None) -> fem.Form:
-    """A dolfinx Form of ``ufl_form`` that holds on the cracked mesh of ``enrichment``.
+def _record_index(mesh, cells: np.ndarray) -> fem.Function:
+    """DG0 function holding, in each listed cell, its record number (−1 elsewhere)."""
+    index = fem.Function(fem.functionspace(mesh, ("DG", 0)), name="xfem_record")
+    index.x.array[:] = -1.0
+    index.x.array[cells] = np.arange(len(cells))
+    index.x.scatter_forward()
+    return index
 
-    The UFL form is written on the standard fields of the enriched space (``space.split``);
-    on each piece of a cut cell they take the total values û + Σ φ_i (H − H(x_i)) ũ_i.
+
+def _kernels(compiled, integral_type):
+    """(address, active coefficient indices, integral index) of a compiled form's integrals."""
+    ufcx = compiled.ufcx_form
+    offsets = [ufcx.form_integral_offsets[i] for i in range(len(fem.IntegralType) + 1)]
+    out = []
+    for i in range(offsets[integral_type.value + 1] - offsets[integral_type.value]):
+        integral = ufcx.form_integrals[offsets[integral_type.value] + i]
+        address = int(compiled.module.ffi.cast("uintptr_t", integral.tabulate_tensor_float64))
+        active = [j for j in range(ufcx.num_coefficients) if integral.enabled_coefficients[j]]
+        out.append((address, active, i))
+    return out
+
+
+def _ordered_coefficients(ufl_form, compiled):
+    original = ufl_form.coefficients()
+    ufcx = compiled.ufcx_form
+    return [original[ufcx.original_coefficient_positions[i]] for i in range(ufcx.num_coefficients)]
+
+
+def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Form | None = None,
+         form_compiler_options: dict | None = None, jit_options: dict | None = None) -> fem.Form:
+    """A dolfinx Form of bulk and crack-interface UFL forms on the cracked mesh.
+
+    In the bulk form the standard fields of the enriched space (``space.split``) take, on each
+    piece of a cut cell, the total values û + Σ φ_i (H − H(x_i)) ũ_i. In the ``interface`` form,
+    written with ``ufl.ds`` and integrated over the crack segments, the standard fields are the
+    averages ⟨u⟩ = û + Σ φ_i (½ − H(x_i)) ũ_i, the enriched fields the jumps [[u]] = Σ φ_i ũ_i,
+    and ``ufl.FacetNormal`` is the crack normal n, pointing to Ω⁺.
 
     Args:
-        ufl_form: a bilinear, linear or functional form with cell integrals; its arguments live
-            in the enriched space (or plain nodal spaces), its coefficients in the enriched space
-            or plain nodal spaces.
+        ufl_form: the bulk form (cell integrals; facet integrals away from the cracks), or None.
         enrichment: the enrichment of the space by the current cracks.
+        interface: the crack form (one ``ds`` integral), with the same arguments, or None.
         form_compiler_options: passed to :func:`dolfinx.fem.form`.
         jit_options: passed to :func:`dolfinx.fem.form`.
 
     Raises:
-        NotImplementedError: for facet integrals over XFEM cells (not supported yet).
+        NotImplementedError: for bulk facet integrals over XFEM cells (not supported yet).
     """
-    plain = fem.form(ufl_form, form_compiler_options=form_compiler_options,
-                     jit_options=jit_options)
-    cpp = plain._cpp_object
-    ufcx = plain.ufcx_form
+    if ufl_form is None and interface is None:
+        raise ValueError("form needs a bulk form, an interface form, or both")
+    options = {"form_compiler_options": form_compiler_options, "jit_options": jit_options}
     mesh = enrichment.space.space.mesh
-    original = ufl_form.coefficients()
-    coefficients = [original[ufcx.original_coefficient_positions[i]]
-                    for i in range(ufcx.num_coefficients)]
-    constants = list(ufl_form.constants())
-    spaces = [arg.ufl_function_space() for arg in ufl_form.arguments()]
+    parts = [(f, fem.form(f, **options)) for f in (ufl_form, interface) if f is not None]
+    reference = (ufl_form if ufl_form is not None else interface)
+    spaces = [arg.ufl_function_space() for arg in reference.arguments()]
+    if interface is not None and [a.ufl_function_space() for a in interface.arguments()] != spaces:
+        raise ValueError("the bulk and interface forms must have the same arguments")
+
+    # One coefficient list and one constant list for the combined Form: the bulk form's first,
+    # in its kernel's order (its plain FFCx kernel reads them where they are), then the
+    # interface form's new ones, then the record numbers and the records.
+    coefficients, constants = [], []
+    for f, compiled in parts:
+        for c in _ordered_coefficients(f, compiled):
+            if all(c is not d for d in coefficients):
+                coefficients.append(c)
+        for c in f.constants():
+            if all(c is not d for d in constants):
+                constants.append(c)
+    coef_offsets = np.cumsum([0] + [c.function_space.element.space_dimension
+                                    for c in coefficients])
+    const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in constants])
     layout = _Layout(enrichment, spaces + [c.function_space for c in coefficients])
     arg_tables = [layout.table(V) for V in spaces]
-    coef_tables, offset = [], 0
-    for c in coefficients:
-        coef_tables.append((layout.table(c.function_space), offset))
-        offset += c.function_space.element.space_dimension
-    coefficient_size = offset
-    constants_offset = int(sum(np.asarray(c.value).size for c in constants))
+    bulk_index = _record_index(mesh, enrichment.xfem_cells)
+    interface_index = _record_index(mesh, enrichment.interface_cells)
+    bulk_records = layout.records(enrichment.pieces, enrichment.reference_pieces,
+                                  enrichment.shifts)
+    interface_records = layout.records(enrichment.interface_pieces,
+                                       enrichment.interface_reference,
+                                       enrichment.interface_shifts)
+    records = [fem.Constant(mesh, r if r.size else np.zeros(1))
+               for r in (bulk_records, interface_records)]
+    index_offsets = (int(coef_offsets[-1]), int(coef_offsets[-1]) + 1)
+    records_offsets = (int(const_offsets[-1]), int(const_offsets[-1]) + max(bulk_records.size, 1))
 
-    index = fem.Function(fem.functionspace(mesh, ("DG", 0)), name="xfem_cell_record")
-    index.x.array[:] = -1.0
-    index.x.array[enrichment.xfem_cells] = np.arange(len(enrichment.xfem_cells))
-    index.x.scatter_forward()
-    records = layout.records(enrichment)
-    cut_data = fem.Constant(mesh, records if records.size else np.zeros(1))
+    def wrapped(f, compiled, address, active, facet, which):
+        own = _ordered_coefficients(f, compiled)
+        own_offsets = np.cumsum([0] + [c.function_space.element.space_dimension for c in own])
+        coefs = [(layout.table(c.function_space),
+                  int(coef_offsets[next(k for k, d in enumerate(coefficients) if d is c)]),
+                  int(own_offsets[j])) for j, c in enumerate(own) if j in active]
+        own_consts = list(f.constants())
+        own_const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in own_consts])
+        consts = [(int(const_offsets[next(k for k, d in enumerate(constants) if d is c)]),
+                   int(own_const_offsets[j]), int(np.asarray(c.value).size))
+                  for j, c in enumerate(own_consts)]
+        key = (address, facet, which, layout.record_size,
+               tuple(tuple(t.rows.ravel()) for t in arg_tables),
+               tuple((tuple(t.rows.ravel()), a, b) for t, a, b in coefs), tuple(consts),
+               index_offsets, records_offsets)
+        if key not in _WRAPPERS:
+            _WRAPPERS[key] = build_cell_wrapper(
+                address, len(spaces), arg_tables, coefs, int(own_offsets[-1]), consts,
+                int(own_const_offsets[-1]), index_offsets[which], records_offsets[which],
+                layout.record_size, layout.piece_size, MAX_PIECES, layout.element_dims,
+                layout.b_offsets, layout.shift_offsets, facet=facet)
+        actives = [next(k for k, d in enumerate(coefficients) if d is own[j]) for j in active]
+        return _WRAPPERS[key], np.array(actives + [len(coefficients) + which], dtype=np.int8)
 
-    integrals = {}
-    integral_offsets = [ufcx.form_integral_offsets[i] for i in range(len(fem.IntegralType) + 1)]
-    for integral_type in fem.IntegralType:
-        start = integral_offsets[integral_type.value]
-        entries = []
-        for i in range(integral_offsets[integral_type.value + 1] - start):
-            ufcx_integral = ufcx.form_integrals[start + i]
-            address = int(plain.module.ffi.cast("uintptr_t", ufcx_integral.tabulate_tensor_float64))
-            active = np.array([j for j in range(ufcx.num_coefficients)
-                               if ufcx_integral.enabled_coefficients[j]], dtype=np.int8)
-            entities = np.asarray(cpp.domains(integral_type, i), dtype=np.int32)
-            if integral_type != fem.IntegralType.cell:
-                # (cell, local facet) pairs, one pair per facet and side
-                cells = entities.reshape(-1, 2)[:, 0]
-                entities = np.ascontiguousarray(entities.ravel())
-                if np.isin(cells, enrichment.xfem_cells).any():
-                    raise NotImplementedError("facet integrals on cells next to a crack are not "
-                                              "supported yet")
-                entries.append((len(entries), address, entities, active))
-                continue
-            in_xfem = np.isin(entities, enrichment.xfem_cells)
-            entries.append((len(entries), address, entities[~in_xfem], active))
-            key = (address, layout.record_size, tuple(map(tuple, (t.rows.ravel() for t in
-                                                                    arg_tables))),
-                   tuple(tuple(t.rows.ravel()) + (o,) for t, o in coef_tables),
-                   constants_offset, len(ufl_form.arguments()))
-            if key not in _WRAPPERS:
-                _WRAPPERS[key] = build_cell_wrapper(
-                    address, len(ufl_form.arguments()), arg_tables, coef_tables,
-                    coefficient_size, coefficient_size, constants_offset, layout.record_size,
-                    layout.piece_size, MAX_PIECES, layout.element_dims, layout.b_offsets,
-                    layout.shift_offsets)
-            wrapper = _WRAPPERS[key]
-            # dolfinx numbers a form's integrals 0, 1, … in the order they are given.
-            entries.append((len(entries), wrapper.address, entities[in_xfem],
-                            np.append(active, ufcx.num_coefficients).astype(np.int8)))
-        if entries:
-            integrals[integral_type] = entries
+    integrals: dict = {}
+    for f, compiled in parts:
+        is_interface = f is interface
+        cpp = compiled._cpp_object
+        for integral_type in fem.IntegralType:
+            for address, active, i in _kernels(compiled, integral_type):
+                entries = integrals.setdefault(integral_type if not is_interface else
+                                               fem.IntegralType.cell, [])
+                if is_interface:
+                    if integral_type != fem.IntegralType.exterior_facet:
+                        raise ValueError("the interface form must have only ds integrals")
+                    wrapper, actives = wrapped(f, compiled, address, active, True, 1)
+                    entries.append((len(entries), wrapper.address, enrichment.interface_cells,
+                                    actives))
+                    continue
+                entities = np.asarray(cpp.domains(integral_type, i), dtype=np.int32)
+                if integral_type != fem.IntegralType.cell:
+                    # (cell, local facet) pairs, one pair per facet and side
+                    cells = entities.reshape(-1, 2)[:, 0]
+                    if np.isin(cells, enrichment.xfem_cells).any():
+                        raise NotImplementedError("bulk facet integrals on cells next to a "
+                                                  "crack are not supported yet")
+                    entries.append((len(entries), address, np.ascontiguousarray(
+                        entities.ravel()), np.array(active, dtype=np.int8)))
+                    continue
+                in_xfem = np.isin(entities, enrichment.xfem_cells)
+                # dolfinx numbers a form's integrals 0, 1, … in the order they are given.
+                entries.append((len(entries), address, entities[~in_xfem],
+                                np.array(active, dtype=np.int8)))
+                wrapper, actives = wrapped(f, compiled, address, active, False, 0)
+                entries.append((len(entries), wrapper.address, entities[in_xfem], actives))
 
     formtype = fem.form_cpp_class(np.float64)
     cpp_form = formtype([V._cpp_object for V in spaces], integrals,
-                        [c._cpp_object for c in coefficients] + [index._cpp_object],
-                        [c._cpp_object for c in constants] + [cut_data._cpp_object],
-                        cpp.needs_facet_permutations, [], mesh._cpp_object)
-    result = fem.Form(cpp_form, ufcx, plain.code, plain.module)
-    result._xfem_keepalive = (plain, index, cut_data, coefficients, constants)
+                        [c._cpp_object for c in coefficients]
+                        + [bulk_index._cpp_object, interface_index._cpp_object],
+                        [c._cpp_object for c in constants] + [r._cpp_object for r in records],
+                        any(c._cpp_object.needs_facet_permutations for _, c in parts), [],
+                        mesh._cpp_object)
+    first = parts[0][1]
+    result = fem.Form(cpp_form, first.ufcx_form, first.code, first.module)
+    result._xfem_keepalive = (parts, bulk_index, interface_index, records, coefficients,
+                              constants)
     return result

@@ -75,52 +75,67 @@ def _transfer(M, rows, piece, element_dims, b_offsets, shift_offsets):
 
 
 def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
-                       coefficients: list[tuple[SpaceTable, int]], coefficient_size: int,
-                       index_offset: int, constants_offset: int, record_size: int,
+                       coefficients: list[tuple[SpaceTable, int, int]],
+                       kernel_coefficient_size: int,
+                       constants: list[tuple[int, int, int]], kernel_constant_size: int,
+                       index_offset: int, records_offset: int, record_size: int,
                        piece_size: int, max_pieces: int, element_dims: np.ndarray,
-                       b_offsets: np.ndarray, shift_offsets: np.ndarray):
-    """Compile the wrapper of one FFCx cell kernel (rank 0, 1 or 2).
+                       b_offsets: np.ndarray, shift_offsets: np.ndarray, facet: bool = False):
+    """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
     Args:
         kernel_address: address of the FFCx ``tabulate_tensor_float64``.
         rank: number of arguments of the form.
         arguments: the transfer table of each argument space.
-        coefficients: (table, offset in the packed coefficients) of each FFCx coefficient.
-        coefficient_size: length of the FFCx coefficients' packed data.
-        index_offset: position of the XFEM cell index (a DG0 coefficient) in the packed data.
-        constants_offset: position of the cut-data records in the packed constants.
-        record_size: length of one XFEM cell's record.
+        coefficients: (table, offset in the packed data dolfinx passes, offset in the FFCx
+            kernel's own layout) of each of the kernel's coefficients.
+        kernel_coefficient_size: length of the kernel's own packed coefficients.
+        constants: (offset in dolfinx's packed constants, offset in the kernel's, size).
+        kernel_constant_size: length of the kernel's own packed constants.
+        index_offset: position of the cell's record number (a DG0 coefficient) in the packed
+            coefficients.
+        records_offset: position of the records (a Constant) in the packed constants.
+        record_size: length of one cell's record.
         piece_size: length of one piece's block in a record.
         max_pieces: pieces per record.
         element_dims: number of nodes of each registered element.
         b_offsets: where each element's transfer matrix starts in a piece block.
         shift_offsets: where each enriched field's shifts start in a piece block.
+        facet: the FFCx kernel is an exterior-facet kernel, called on facet 0 of each piece
+            (the crack segment).
     """
     kernel = _UFCX_KERNEL(kernel_address)
     dims = [t.dim for t in arguments] + [1] * (2 - rank)
     n0, n1 = dims[0], dims[1]
     rows0 = arguments[0].rows if rank > 0 else np.zeros((0, 5), dtype=np.int64)
     rows1 = arguments[1].rows if rank > 1 else np.zeros((0, 5), dtype=np.int64)
-    coef_rows = [t.rows for t, _ in coefficients]
-    coef_dims = np.array([t.dim for t, _ in coefficients] + [0], dtype=np.int64)
-    coef_offsets = np.array([o for _, o in coefficients] + [0], dtype=np.int64)
+    coef_rows = [t.rows for t, _, _ in coefficients]
+    coef_dims = np.array([t.dim for t, _, _ in coefficients] + [0], dtype=np.int64)
+    coef_src = np.array([o for _, o, _ in coefficients] + [0], dtype=np.int64)
+    coef_dst = np.array([o for _, _, o in coefficients] + [0], dtype=np.int64)
     coef_row_start = np.cumsum([0] + [len(r) for r in coef_rows]).astype(np.int64)
     coef_table = (np.concatenate(coef_rows) if coef_rows else
                   np.zeros((0, 5), dtype=np.int64)).astype(np.int64)
+    const_table = np.array(constants, dtype=np.int64).reshape(-1, 3)
     num_coefficients = len(coefficients)
-    max_coef_dim = int(max([1] + [t.dim for t, _ in coefficients]))
+    max_coef_dim = int(max([1] + [t.dim for t, _, _ in coefficients]))
     element_dims = np.asarray(element_dims, dtype=np.int64)
     b_offsets = np.asarray(b_offsets, dtype=np.int64)
     shift_offsets = np.asarray(shift_offsets, dtype=np.int64)
-    w_size = max(coefficient_size, 1)
+    w_size = max(kernel_coefficient_size, 1)
+    c_size = max(kernel_constant_size, 1)
 
     @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
         w = numba.carray(w_, (index_offset + 1,))
         k = int(w[index_offset])
-        start = constants_offset + k * record_size
+        start = records_offset + k * record_size
         c = numba.carray(c_, (start + record_size,))
         record = c[start:start + record_size]
+        c_T = np.zeros(c_size)
+        for r in range(const_table.shape[0]):
+            for m in range(const_table[r, 2]):
+                c_T[const_table[r, 1] + m] = c[const_table[r, 0] + m]
         A = numba.carray(A_, (n0, n1))
         A_T = np.zeros((n0, n1))
         M0 = np.zeros((n0, n0))
@@ -128,6 +143,8 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
         Mc = np.zeros((max_coef_dim, max_coef_dim))
         w_T = np.zeros(w_size)
         coords = np.zeros((3, 3))
+        facet_index = np.zeros(1, dtype=np.int32)
+        facet_permutation = np.zeros(1, dtype=np.uint8)
         for p in range(int(record[0])):
             piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
             for v in range(3):
@@ -137,19 +154,24 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
                 n = coef_dims[j]
                 _transfer(Mc[:n, :n], coef_table[coef_row_start[j]:coef_row_start[j + 1]],
                           piece, element_dims, b_offsets, shift_offsets)
-                o = coef_offsets[j]
                 for a in range(n):
                     s = 0.0
                     for i in range(n):
-                        s += Mc[a, i] * w[o + i]
-                    w_T[o + a] = s
+                        s += Mc[a, i] * w[coef_src[j] + i]
+                    w_T[coef_dst[j] + a] = s
             if rank > 0:
                 _transfer(M0, rows0, piece, element_dims, b_offsets, shift_offsets)
             if rank > 1:
                 _transfer(M1, rows1, piece, element_dims, b_offsets, shift_offsets)
             A_T[:, :] = 0.0
-            kernel(_data_pointer(A_T), _data_pointer(w_T), c_, _data_pointer(coords),
-                   local_index_, permutation_, get_void_pointer(_DUMMY))
+            if facet:
+                kernel(_data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
+                       _data_pointer(coords), _data_pointer(facet_index),
+                       _data_pointer(facet_permutation), get_void_pointer(_DUMMY))
+            else:
+                kernel(_data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
+                       _data_pointer(coords), local_index_, permutation_,
+                       get_void_pointer(_DUMMY))
             if rank == 0:
                 A[0, 0] += A_T[0, 0]
             elif rank == 1:

@@ -1,0 +1,111 @@
+"""Interface forms on the crack: length, normal, jump and average, and springs across a crack."""
+
+import basix.ufl
+import dolfinx
+import numpy as np
+import pytest
+import scipy.sparse.linalg
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
+
+def setup(degree, angle, n=9, centre=(0.48, 0.53)):
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, n, n)
+    t = np.array([np.cos(angle), np.sin(angle)])
+    centre = np.array(centre)
+    cut = compute_cut(mesh, Crack([centre - 2 * t, centre + 2 * t]))
+    element = basix.ufl.element("P", "triangle", degree, shape=(2,))
+    space = create_enriched_functionspace(mesh, [element])
+    return mesh, space, Enrichment(space, cut), centre, t
+
+
+def chord(point, direction):
+    """Parameters (s0, s1) where the line point + s·direction is inside [0, 1]²."""
+    lo, hi = -np.inf, np.inf
+    for k in range(2):
+        if abs(direction[k]) < 1e-15:
+            continue
+        s0, s1 = sorted(((0 - point[k]) / direction[k], (1 - point[k]) / direction[k]))
+        lo, hi = max(lo, s0), min(hi, s1)
+    return lo, hi
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+@pytest.mark.parametrize("angle", [0.4, 2.2])
+def test_length_normal_jump_and_average(degree, angle):
+    mesh, space, enrichment, centre, t = setup(degree, angle)
+    n = np.array([-t[1], t[0]])
+    W = space.space
+    w = fem.Function(W)
+    (u,), (jump,) = space.split(w)
+    normal = ufl.FacetNormal(mesh)
+    s0, s1 = chord(centre, t)
+    length = s1 - s0
+    # û_i = f(x_i) + H(x_i) c and ũ_i = c (as in the patch test): u⁻ = f, u⁺ = f + c.
+    grad_f, c = np.array([[0.3, -0.2], [0.1, 0.4]]), np.array([0.05, -0.02])
+    V, std = collapse(W.sub(0))
+    _, enr = collapse(W.sub(1))
+    x = V.tabulate_dof_coordinates()[:, :2]
+    H = (((x - centre) @ n) >= -enrichment.cut.tolerance).astype(float)
+    w.x.array[std] = (x @ grad_f.T + H[:, None] * c).ravel()
+    w.x.array[enr] = np.where(enrichment.active[0][:, None], c, 0.0).ravel()
+
+    def integral(expr):
+        return fem.assemble_scalar(xfem_form(None, enrichment, interface=expr * ufl.ds))
+
+    assert integral(fem.Constant(mesh, 1.0)) == pytest.approx(length, rel=1e-12)
+    midpoint = centre + 0.5 * (s0 + s1) * t
+    for k in range(2):
+        assert integral(normal[k]) == pytest.approx(n[k] * length, rel=1e-12, abs=1e-13)
+        assert integral(jump[k]) == pytest.approx(c[k] * length, rel=1e-12)
+        # ⟨u⟩ = f + c/2 on the crack; f is affine, so ∫ f ds = f(chord midpoint) × length.
+        expected = (grad_f @ midpoint + 0.5 * c)[k] * length
+        assert integral(u[k]) == pytest.approx(expected, rel=1e-11)
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_springs_across_a_crack_in_a_bar(degree):
+    """The unit square cut at x = 0.47 by a crack with springs k: two bars in series with a
+    spring. With ν = 0 and free top and bottom, u_x is affine on each side, jumping by F/k."""
+    mesh, space, enrichment, centre, t = setup(degree, np.pi / 2, n=8, centre=(0.47, 0.5))
+    E, k, delta = 1.0, 3.0, 0.01
+    W = space.space
+    (u,), (jump_u,) = space.split(ufl.TrialFunction(W))
+    (v,), (jump_v,) = space.split(ufl.TestFunction(W))
+    spring = fem.Constant(mesh, k)
+    bulk = ufl.inner(E * ufl.sym(ufl.grad(u)), ufl.grad(v)) * ufl.dx  # 2μ = E when ν = 0
+    a = xfem_form(bulk, enrichment, interface=spring * ufl.inner(jump_u, jump_v) * ufl.ds)
+    A = fem.assemble_matrix(a).to_scipy().tocsr()
+
+    def dofs(sub, marker):
+        Wc = W.sub(0).sub(sub)
+        return fem.locate_dofs_geometrical((Wc, collapse(Wc)[0]), marker)[0]
+
+    left, right = dofs(0, lambda x: np.isclose(x[0], 0)), dofs(0, lambda x: np.isclose(x[0], 1))
+    corners = dofs(1, lambda x: np.isclose(x[1], 0) & (np.isclose(x[0], 0) | np.isclose(x[0], 1)))
+    inactive = np.concatenate([bc.dof_indices()[0] for bc in enrichment.bcs])
+    fixed = np.unique(np.concatenate([left, right, corners, inactive]))
+    values = np.zeros(A.shape[0])
+    values[right] = delta
+    free = np.setdiff1d(np.arange(A.shape[0]), fixed)
+    A_ff = A[free][:, free]
+    d = 1 / np.sqrt(np.abs(A_ff.diagonal()))
+    scaled = scipy.sparse.diags(d) @ A_ff @ scipy.sparse.diags(d)
+    values[free] = d * scipy.sparse.linalg.spsolve(scaled.tocsc(), d * (-A[free][:, fixed]
+                                                                         @ values[fixed]))
+    force = delta / (1 / E + 1 / k)  # bars of total length 1 in series with the spring
+    _, enr = collapse(W.sub(1))
+    jumps = values[enr].reshape(-1, 2)[enrichment.active[0]]
+    normal = np.array([-t[1], t[0]])  # (−1, 0): Ω⁺ is the left part, so [[u]]·n is the opening
+    opening = jumps @ normal
+    print(f"P{degree}: opening {opening.min():.12f} .. {opening.max():.12f}, "
+          f"expected F/k = {force / k:.12f}")
+    np.testing.assert_allclose(opening, force / k, rtol=1e-10)
+    np.testing.assert_allclose(jumps @ t, 0.0, atol=1e-12)
