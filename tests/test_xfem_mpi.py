@@ -27,3 +27,12 @@ def test_xfem_plate_same_on_1_and_2_ranks():
     assert parallel["energy"] == pytest.approx(serial["energy"], rel=1e-10)
     np.testing.assert_allclose(parallel["opening"], serial["opening"], rtol=1e-10)
     np.testing.assert_allclose(parallel["norms"], serial["norms"], rtol=1e-10)
+
+
+@pytest.mark.mpi
+def test_nonlinear_xfem_on_2_ranks():
+    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", "2",
+                             sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                             str(HERE / "test_xfem_nonlinear.py")],
+                            capture_output=True, text=True, timeout=600, cwd=HERE)
+    assert result.returncode == 0, result.stdout + result.stderr
