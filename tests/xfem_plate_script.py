@@ -1,5 +1,7 @@
 """The XFEM plate of test_xfem_conforming on COMM_WORLD; prints energy and mouth opening."""
 
+# The dolfinx wheel needs its MPI loaded (by dolfinx_xfem) before any other FEniCS import.
+import dolfinx_xfem  # noqa: F401, I001
 import json
 
 import basix.ufl
