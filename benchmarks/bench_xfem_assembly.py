@@ -27,8 +27,9 @@ What it measures, per size:
 
   and, to resolve the cost of the cut cells alone (a few hundred of N), the same Jacobian
   restricted (``dx(subdomain_data=...)``) to the XFEM cells: per-cell time of the numba wrapper
-  (``xfem``) and of the plain FFCx kernel on the same cells (their difference includes the
-  fixed per-call overhead of assemble_matrix, negligible at these counts);
+  (``xfem``) and of the plain FFCx kernel on the same cells, each less the time of the same
+  call on an empty subdomain (the fixed per-call overhead of assemble_matrix), without zeroing
+  or finalising the matrix;
 * the one-off numba compile time of the cut-cell wrappers (the first ``xfem.form`` of the
   Jacobian and of the residual compiles one wrapper each; later forms with the same kernels
   reuse them);
@@ -257,6 +258,8 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
                 comm.Barrier()
                 if round_ > 0:
                     samples[name].append(comm.allreduce(time.perf_counter() - start, MPI.MAX))
+                if not zero:
+                    A.assemble()
         return {name: min(s) for name, s in samples.items()}
 
     assembly = best_of([("plain", A_W, a_plain, None, True),
@@ -269,12 +272,11 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     tags = dolfinx.mesh.meshtags(mesh, 2, xfem_cells, np.ones_like(xfem_cells))
     dx_cut = ufl.Measure("dx", domain=mesh, subdomain_data=tags, subdomain_id=1,
                          metadata=metadata)
-    R_cut = _residual(args.form, u, v, dx_cut)
-    J_cut = ufl.derivative(R_cut, w, ufl.TrialFunction(W))
-    wrappers_before = wrapper_timer.calls
+    J_cut = ufl.derivative(_residual(args.form, u, v, dx_cut), w, ufl.TrialFunction(W))
+    J_none = ufl.derivative(_residual(args.form, u, v, dx_cut(2)), w, ufl.TrialFunction(W))
     cut_only = best_of([("plain", A_W, fem.form(J_cut), None, False),
-                        ("xfem", A_W, xfem_form(J_cut, enrichment), None, False)])
-    assert wrapper_timer.calls == wrappers_before + 1
+                        ("xfem", A_W, xfem_form(J_cut, enrichment), None, False),
+                        ("none", A_W, fem.form(J_none), None, False)])
 
     # The growth step, wrappers compiled: grow, cut, enrichment, forms (Jacobian and residual).
     tip_crack = cut.cracks[0]  # as analysed: the tip snapped to an element edge
@@ -330,8 +332,9 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
         "assemble_xfem_bcs_s": assembly["xfem_bcs"],
         "cut_only_plain_s": cut_only["plain"],
         "cut_only_xfem_s": cut_only["xfem"],
-        "us_per_cut_cell_plain": 1e6 * cut_only["plain"] / max(num_xfem, 1),
-        "us_per_cut_cell_xfem": 1e6 * cut_only["xfem"] / max(num_xfem, 1),
+        "cut_only_empty_s": cut_only["none"],
+        "us_per_cut_cell_plain": 1e6 * (cut_only["plain"] - cut_only["none"]) / max(num_xfem, 1),
+        "us_per_cut_cell_xfem": 1e6 * (cut_only["xfem"] - cut_only["none"]) / max(num_xfem, 1),
         "compile_s": comm.allreduce(compile_s, MPI.MAX),
         "compile_calls": compile_calls,
         "setup_jit_s": comm.allreduce(setup_jit, MPI.MAX),
@@ -499,7 +502,8 @@ def main_parent(args: argparse.Namespace) -> int:
               "the same UFL form with no crack on the mixed space (same matrix),\nstd = on the "
               "standard space only, xfem+bcs = with the enrichment's Dirichlet conditions; no "
               "other BCs.\nus/cell = the Jacobian restricted to the XFEM cells, per XFEM cell: "
-              "plain FFCx kernel vs cut-cell wrapper.\nRSS = peak ru_maxrss, max over ranks.")
+              "plain FFCx kernel vs cut-cell wrapper\n(less the same call on an empty "
+              "subdomain). RSS = peak ru_maxrss, max over ranks.")
         print(f"\nGrowth step (grow one segment, compute_cut, Enrichment, xfem forms of J and R;"
               f" wrappers compiled)\n{format_table(rows, GROWTH_COLUMNS)}\n\n"
               "compile = one-off numba compile of the wrappers (first xfem.form of J and R); "

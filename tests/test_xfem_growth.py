@@ -63,6 +63,11 @@ def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up():
     print(f"field norms before growth {before}, after {after}")
     np.testing.assert_allclose(after, before, rtol=1e-12)
 
+    # The sparsity is that of the full mixed space: growing a crack does not change it.
+    patterns = [fem.assemble_matrix(form).to_scipy() for form in (a, a2)]
+    assert np.array_equal(patterns[0].indptr, patterns[1].indptr)
+    assert np.array_equal(patterns[0].indices, patterns[1].indices)
+
     w_grown = solve(a2, L2, bcs2, space.space)
     mesh_f, space_f = setup()
     _, a3, L3, bcs3 = forms(mesh_f, space_f, Crack([MOUTH - 0.1 * direction, FINAL_TIP]))

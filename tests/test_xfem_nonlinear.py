@@ -7,15 +7,15 @@ boundary, Newton on XFEM must converge to it, quadratically, and keep it to roun
 """
 
 import basix.ufl
+import dolfinx
 import numpy as np
 import pytest
 import ufl
+from dolfinx import fem
+from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from scipy.optimize import brentq
 
-import dolfinx
-from dolfinx import fem
-from dolfinx.fem import petsc as fem_petsc
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
@@ -45,8 +45,7 @@ def uniaxial_gradient(t, stretch):
 
 
 def piola(u):
-    I = ufl.Identity(2)
-    F = I + ufl.grad(u)
+    F = ufl.Identity(2) + ufl.grad(u)
     J = ufl.det(F)
     return MU * (F - ufl.inv(F).T) + LMBDA * ufl.ln(J) * ufl.inv(F).T  # plane strain, F₃₃ = 1
 

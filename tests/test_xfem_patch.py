@@ -97,3 +97,79 @@ def test_patch_test_reproduces_affine_fields_with_a_jump(degree, angle):
     # leaves room for other angles and meshes, far below any discretisation error.
     assert residual < 1e-12
     assert error < 10 * np.finfo(float).eps * condition
+
+
+def solve_with_exact_boundary(a, W, enrichment, exact):
+    """Hold the exact field on the outer boundary; return the relative error and residual."""
+    mesh = W.mesh
+    mesh.topology.create_connectivity(1, 2)
+    boundary = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    fixed = [fem.locate_dofs_topological(W.sub(k), 1, boundary)
+             for k in range(W.num_sub_spaces)]
+    fixed = np.unique(np.concatenate(fixed + [bc.dof_indices()[0] for bc in enrichment.bcs]))
+    A = fem.assemble_matrix(a).to_scipy().tocsr()
+    free = np.setdiff1d(np.arange(A.shape[0]), fixed)
+    residual = np.max(np.abs((A @ exact)[free])) / abs(A).max() / np.max(np.abs(exact))
+    A_ff = A[free][:, free]
+    d = 1.0 / np.sqrt(np.abs(A_ff.diagonal()))
+    scaled = scipy.sparse.diags(d) @ A_ff @ scipy.sparse.diags(d)
+    solution = exact.copy()
+    solution[free] = d * scipy.sparse.linalg.spsolve(scaled.tocsc(),
+                                                     d * (-A[free][:, fixed] @ exact[fixed]))
+    error = np.max(np.abs(solution - exact)) / np.max(np.abs(exact))
+    return error, residual, np.linalg.cond(scaled.toarray())
+
+
+def test_two_cracks_and_a_mixed_space():
+    """Two parallel cracks, P2 displacement and P1 scalar (both enriched) in one space: the
+    displacement jumps by c₁ and c₂ across the cracks, the scalar (insulated cracks, gradient
+    along them) by d₁ and d₂; both exact fields are affine on each of the three parts."""
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 10, 10)
+    angle = 0.25
+    t = np.array([np.cos(angle), np.sin(angle)])
+    n = np.array([-t[1], t[0]])
+    centres = [np.array([0.5, 0.27]), np.array([0.5, 0.71])]
+    cracks = [Crack([c - 2 * t, c + 2 * t], name=f"crack {i}") for i, c in enumerate(centres)]
+    cut = compute_cut(mesh, cracks)
+    space = create_enriched_functionspace(
+        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,)),
+               basix.ufl.element("P", "triangle", 1)])
+    enrichment = Enrichment(space, cut)
+    W = space.space
+    (u, p), _ = space.split(ufl.TrialFunction(W))
+    (v, q), _ = space.split(ufl.TestFunction(W))
+    a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx
+                  + ufl.inner(ufl.grad(p), ufl.grad(q)) * ufl.dx, enrichment)
+    eps, g = exact_strain(t), 0.7 * t
+    jumps_u = [np.array([0.013, -0.021]), np.array([-0.008, 0.017])]
+    jumps_p = [0.05, -0.03]
+    exact = np.zeros(W.dofmap.index_map.size_local * W.dofmap.index_map_bs)
+    for field, (jumps, affine) in enumerate(((jumps_u, lambda x: x @ eps.T),
+                                             (jumps_p, lambda x: (x @ g)[:, None]))):
+        V, std = collapse(W.sub(field))
+        _, enr = collapse(W.sub(space.enriched_subspace(field)))
+        x = V.tabulate_dof_coordinates()[:, :2]
+        value = affine(x)
+        nearest = np.argmin([np.abs((x - c) @ n) for c in centres], axis=0)
+        enriched = np.zeros_like(value)
+        for k, c in enumerate(centres):
+            H = (((x - c) @ n) >= -cut.tolerance).astype(float)
+            value = value + H[:, None] * np.atleast_1d(jumps[k])
+            mine = enrichment.active[field] & (nearest == k)
+            enriched[mine] = np.atleast_1d(jumps[k])
+        exact[std] = value.ravel()
+        exact[enr] = enriched.ravel()
+    error, residual, condition = solve_with_exact_boundary(a, W, enrichment, exact)
+    print(f"two cracks, P2 x P1: {len(enrichment.xfem_cells)} XFEM cells, enriched nodes "
+          f"{enrichment.num_enriched_nodes}, relative residual {residual:.1e}, relative error "
+          f"{error:.1e}, scaled condition number {condition:.1e}")
+    assert residual < 1e-12
+    assert error < 10 * np.finfo(float).eps * condition
+
+
+def test_cracks_too_close_are_refused():
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 10, 10)
+    cracks = [Crack([[-1, 0.43], [2, 0.43]], name="a"), Crack([[-1, 0.56], [2, 0.56]], name="b")]
+    space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 1)])
+    with pytest.raises(ValueError, match=r"enriched zones of cracks 'a' and 'b' overlap"):
+        Enrichment(space, compute_cut(mesh, cracks))

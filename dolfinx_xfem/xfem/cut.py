@@ -65,6 +65,7 @@ class CutData:
         crack_cells: local cells that touch a crack along a positive length (split cells and
             both cells beside a crack lying on an edge).
         tip_edges: (k, 2, 2) end points of the element edges that hold a tip.
+        cell_crack: (num_local_cells,) the crack that cuts each cell, or the nearest one.
         cell_size: (num_local_cells,) longest edge of each cell.
         tolerance: δ, the distance within which a vertex counts as on the crack.
     """
@@ -77,6 +78,7 @@ class CutData:
     segment_cell: np.ndarray
     segment_crack: np.ndarray
     cell_side: np.ndarray
+    cell_crack: np.ndarray
     crack_cells: np.ndarray
     tip_edges: np.ndarray
     cell_size: np.ndarray
@@ -270,10 +272,12 @@ def compute_cut(mesh, cracks) -> CutData:
     cell_side = np.full(num_cells, -1, dtype=np.int8)
     crack_cells = []
     centroid_distance = np.full(num_cells, np.inf)
+    nearest = np.zeros(num_cells, dtype=np.int32)
     for c, crack in enumerate(snapped):
         distance = crack.signed_distance(vertices.mean(axis=1))
         closer = np.abs(distance) < np.abs(centroid_distance)
         centroid_distance[closer] = distance[closer]
+        nearest[closer] = c
         pieces: dict[int, list] = {}
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(crack.points, axis=0),
                                                                axis=1))])
@@ -329,6 +333,7 @@ def compute_cut(mesh, cracks) -> CutData:
         segment_cell=np.array(seg_cell, dtype=np.int32),
         segment_crack=np.array(seg_crack, dtype=np.int32),
         cell_side=cell_side,
+        cell_crack=np.where(owner >= 0, owner, nearest).astype(np.int32),
         crack_cells=np.unique(np.array(crack_cells, dtype=np.int32)),
         tip_edges=tip_edges,
         cell_size=cell_size,

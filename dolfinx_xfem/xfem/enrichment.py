@@ -55,11 +55,12 @@ class Enrichment:
         crack_cells = cut.crack_cells
         self.active, self._node_side, self._dofmaps, self.bcs = [], [], [], []
         nonzero_cells = np.zeros(num_cells, dtype=bool)
+        nonzero_by_field, node_crack = [], []
         for field in space.enriched:
             V, _ = collapse(W.sub(field))
             dofmap = V.dofmap.list[:num_cells]
             x = V.tabulate_dof_coordinates()[:, :2]
-            H = self._node_heaviside(cut, x)
+            H, crack_of = self._node_heaviside(cut, x)
             candidate = np.zeros(len(x), dtype=bool)
             candidate[dofmap[crack_cells].ravel()] = True
             candidate &= ~self._on_tip_edges(cut, x)
@@ -72,22 +73,42 @@ class Enrichment:
             self._node_side.append(H)
             self._dofmaps.append(dofmap)
             nonzero_cells |= np.any(nonzero & active[dofmap], axis=1)
+            nonzero_by_field.append(nonzero)
+            node_crack.append(crack_of)
             self.bcs.append(self._zero_inactive(W, space.enriched_subspace(field), ~active))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
+        self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
         self._build_pieces(mesh, split)
         self._build_interface(mesh)
 
     @staticmethod
-    def _node_heaviside(cut: CutData, x: np.ndarray) -> np.ndarray:
-        """H(x_i) w.r.t. the nearest crack: 1 on Ω⁺ or within the tolerance, else 0."""
+    def _node_heaviside(cut: CutData, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """H(x_i) w.r.t. the nearest crack (1 on Ω⁺ or within the tolerance), and that crack."""
         best = np.full(len(x), np.inf)
         H = np.zeros(len(x), dtype=np.int8)
-        for crack in cut.cracks:
+        crack_of = np.zeros(len(x), dtype=np.int32)
+        for c, crack in enumerate(cut.cracks):
             d = crack.signed_distance(x)
             closer = np.abs(d) < best
             best[closer] = np.abs(d[closer])
             H[closer] = (d[closer] >= -cut.tolerance).astype(np.int8)
-        return H
+            crack_of[closer] = c
+        return H, crack_of
+
+    def _check_separation(self, cells: np.ndarray, nonzero_by_field, node_crack) -> None:
+        """Each XFEM cell must see one crack only: enriched supports of cracks do not overlap."""
+        cut = self.cut
+        for nonzero, dofmap, active, crack_of in zip(nonzero_by_field, self._dofmaps,
+                                                     self.active, node_crack, strict=True):
+            seen = np.where(nonzero[cells] & active[dofmap[cells]], crack_of[dofmap[cells]],
+                            cut.cell_crack[cells, None])
+            bad = np.nonzero(np.any(seen != cut.cell_crack[cells, None], axis=1))[0]
+            if bad.size:
+                cell = cells[bad[0]]
+                pair = sorted({int(cut.cell_crack[cell]), *seen[bad[0]].tolist()})
+                names = " and ".join(f"'{cut.cracks[c].name}'" for c in pair)
+                raise ValueError(f"the enriched zones of cracks {names} overlap (cell {cell}); "
+                                 "cracks must be at least two elements apart")
 
     @staticmethod
     def _on_tip_edges(cut: CutData, x: np.ndarray) -> np.ndarray:
