@@ -113,15 +113,15 @@ class _Stopwatch:
 
 def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
     """Set up and run the bead at one mesh size; return the row (on rank 0, else None)."""
-    import dataclasses
-
     from dolfinx_xfem._dolfinx import import_dolfinx
 
-    dolfinx = import_dolfinx()  # the wheel's MPI and PETSc must load before mpi4py
-    from mpi4py import MPI
+    import dataclasses
 
+    dolfinx = import_dolfinx()  # the wheel's MPI and PETSc must load before mpi4py
     import dolfinx_xfem as dx
     from dolfinx_xfem import bead
+
+    from mpi4py import MPI
 
     jit = dolfinx.jit
     comm = MPI.COMM_WORLD

@@ -33,12 +33,14 @@ What it measures, per size:
 * the one-off numba compile time of the cut-cell wrappers (the first ``xfem.form`` of the
   Jacobian and of the residual compiles one wrapper each; later forms with the same kernels
   reuse them);
-* the rebuild after a growth step, with all wrappers compiled: ``Crack.grow`` by one segment
-  (length 0.1, kinked by 10°, from the tip as analysed), :func:`compute_cut`,
-  :class:`Enrichment`, and the ``xfem.form`` of the Jacobian and of the residual, i.e. all a
-  growth step needs before the next assembly; best total of ``--repeats`` rebuilds (the set-up
-  of the initial crack is the warm-up), with its phases; and its ratio to one XFEM Jacobian
-  assembly;
+* the rebuild after a growth step: ``Crack.grow`` by one segment (length 0.1, kinked by 10°,
+  from the tip as analysed), :func:`compute_cut`, :class:`Enrichment`, and the ``xfem.form``
+  of the Jacobian and of the residual, i.e. all a growth step needs before the next assembly
+  (the matrix is reused: the sparsity does not change). The set-up of the initial crack is the
+  warm-up; the first rebuild is the real growth step, including any wrapper the library
+  compiles for the new crack (counted: none should be needed); the best total of ``--repeats``
+  rebuilds (the same step again, all wrappers compiled) is reported with its phases, and its
+  ratio to one XFEM Jacobian assembly;
 * peak memory: ``ru_maxrss`` of the process (max over MPI ranks).
 
 ``ru_maxrss`` only grows within a process, so each size runs in a fresh process: the parent
@@ -83,13 +85,21 @@ GROWTH_LENGTH, GROWTH_KINK_DEG = 0.1, 10.0
 E, NU = 1.0, 0.3
 
 
+def _format_size(n: float) -> str:
+    """1e4 rather than 10000 or 1e+04."""
+    if n < 1e4:
+        return f"{n:g}"
+    mantissa, exponent = f"{n:e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
         epilog="See the module docstring (top of this file) for what is timed and how.")
     parser.add_argument("--sizes", type=float, nargs="+", default=list(DEFAULT_SIZES),
                         metavar="N", help="approximate numbers of triangles, e.g. 1e4 1e5 "
-                        f"(default: {' '.join(f'{n:g}' for n in DEFAULT_SIZES)})")
+                        f"(default: {' '.join(_format_size(n) for n in DEFAULT_SIZES)})")
     parser.add_argument("--form", choices=("neo-hookean", "linear"), default="neo-hookean",
                         help="the residual whose Jacobian is assembled (default: neo-hookean)")
     parser.add_argument("--quadrature-degree", type=int, default=None, metavar="Q",
@@ -170,18 +180,18 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     from dolfinx_xfem._dolfinx import import_dolfinx
 
     dolfinx = import_dolfinx()  # the wheel's MPI and PETSc must load before mpi4py
+    import dolfinx_xfem
+    from dolfinx_xfem.xfem import Crack, compute_cut
+    from dolfinx_xfem.xfem import forms as xfem_forms
+    from dolfinx_xfem.xfem.enrichment import Enrichment
+    from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
     import basix.ufl
     import numpy as np
     import ufl
     from dolfinx import fem
     from dolfinx.fem import petsc as fem_petsc
     from mpi4py import MPI
-
-    import dolfinx_xfem
-    from dolfinx_xfem.xfem import Crack, compute_cut
-    from dolfinx_xfem.xfem import forms as xfem_forms
-    from dolfinx_xfem.xfem.enrichment import Enrichment
-    from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
     comm = MPI.COMM_WORLD
     # Transparent timers: every form dolfinx compiles goes through dolfinx.jit.ffcx_jit, every
@@ -285,6 +295,7 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     rebuilds = []
     for _ in range(args.repeats):
         phases = {}
+        calls, compiling = wrapper_timer.calls, wrapper_timer.total
         comm.Barrier()
         start = time.perf_counter()
         grown = tip_crack.grow(_growth_point(tip_crack))
@@ -297,7 +308,9 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
         comm.Barrier()
         phases["total_s"] = time.perf_counter() - start
         phases["forms_s"] = phases["total_s"] - phases["cut_s"] - phases["enrichment_s"]
+        phases["compile_s"] = wrapper_timer.total - compiling
         rebuilds.append({k: comm.allreduce(t, MPI.MAX) for k, t in phases.items()})
+        rebuilds[-1]["compiles"] = wrapper_timer.calls - calls
     rebuild = min(rebuilds, key=lambda r: r["total_s"])
     rebuild_jit = jit_timer.total - jit_before
     rebuild_compiles = wrapper_timer.calls - wrappers_before
@@ -344,6 +357,9 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
         "rebuild_enrichment_s": rebuild["enrichment_s"],
         "rebuild_forms_s": rebuild["forms_s"],
         "rebuild_all_s": [r["total_s"] for r in rebuilds],
+        "rebuild_first_s": rebuilds[0]["total_s"],
+        "rebuild_first_compiles": rebuilds[0]["compiles"],
+        "rebuild_first_compile_s": rebuilds[0]["compile_s"],
         "rebuild_jit_s": comm.allreduce(rebuild_jit, MPI.MAX),
         "rebuild_compiles": rebuild_compiles,
         "cut_cells_grown": owned_count(cut2.split_cells),
@@ -437,6 +453,8 @@ GROWTH_COLUMNS = [
     ("cut after", "cut_cells_grown", "{:d}"),
     ("XFEM after", "xfem_cells_grown", "{:d}"),
     ("compile [s]", "compile_s", "{:.2f}"),
+    ("1st rebuild [s]", "rebuild_first_s", "{:.3f}"),
+    ("recompiles", "rebuild_first_compiles", "{:d}"),
     ("rebuild [s]", "rebuild_s", "{:.3f}"),
     ("cut [s]", "rebuild_cut_s", "{:.3f}"),
     ("enrichment [s]", "rebuild_enrichment_s", "{:.3f}"),
@@ -477,7 +495,7 @@ def _source_version() -> str:
 
 def main_parent(args: argparse.Namespace) -> int:
     sizes = sorted(set(args.sizes))
-    print(f"XFEM assembly benchmark: sizes {' '.join(f'{n:g}' for n in sizes)} cells, "
+    print(f"XFEM assembly benchmark: sizes {' '.join(_format_size(n) for n in sizes)} cells, "
           f"{args.form} Jacobian, P2 vector u enriched, quadrature degree "
           f"{args.quadrature_degree}, best of {args.repeats} after a warm-up, {args.np} MPI "
           f"rank(s), JIT cache {args.jit_cache}, checkout {_source_version()}", flush=True)
@@ -507,12 +525,16 @@ def main_parent(args: argparse.Namespace) -> int:
         print(f"\nGrowth step (grow one segment, compute_cut, Enrichment, xfem forms of J and R;"
               f" wrappers compiled)\n{format_table(rows, GROWTH_COLUMNS)}\n\n"
               "compile = one-off numba compile of the wrappers (first xfem.form of J and R); "
-              "rebuild = best total of the\nrepeats, with its phases; create_matrix (sparsity "
-              "and allocation, once: it never changes) for comparison.\nx ... = ratio to the "
-              f"smallest row ({min(r['cells'] for r in rows)} cells).")
-        recompiles = sum(r["rebuild_compiles"] for r in rows)
+              "1st rebuild = the first growth\nstep, with the wrappers the library compiles "
+              "for the new crack (recompiles = how many; 0 expected);\nrebuild = best total of "
+              "the repeats (the same growth step again), with its phases; create_matrix "
+              "(sparsity\nand allocation, once: it never changes) for comparison. x ... = ratio "
+              f"to the smallest row ({min(r['cells'] for r in rows)} cells).")
+        recompiles = sum(r["rebuild_first_compiles"] for r in rows)
         if recompiles:
-            print(f"WARNING: the rebuilds compiled {recompiles} wrapper(s)")
+            seconds = " ".join(f"{r['rebuild_first_compile_s']:.2f}" for r in rows)
+            print(f"WARNING: growth steps compiled {recompiles} wrapper(s) in all (numba "
+                  f"compile in the 1st rebuilds: {seconds} s)")
         for r in rows:
             print(f"  {r['cells']} cells: process {r['process_wall_s']:.1f} s, FFCx JIT "
                   f"{r['ffcx_jit_total_s']:.2f} s in all, rebuild totals "

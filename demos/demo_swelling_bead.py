@@ -23,14 +23,14 @@
 # into `results/bead/`.
 
 # +
+from dolfinx_xfem.bead import load_bead_study, run_bead_study
+from dolfinx_xfem.logging_utils import configure_logging
+
 import argparse
 import dataclasses
 import pathlib
 
 from mpi4py import MPI
-
-from dolfinx_xfem.bead import load_bead_study, run_bead_study
-from dolfinx_xfem.logging_utils import configure_logging
 
 parser = argparse.ArgumentParser(description="The swelling hydrogel bead of Ding et al. 2019")
 parser.add_argument("--quick", action="store_true",

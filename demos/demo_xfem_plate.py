@@ -16,6 +16,12 @@
 # It writes `results/plate/plate_opened.png` and `results/plate/crack_path.png`.
 
 # +
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.output import create_split_grid, plot_crack_paths
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import pathlib
 
 import basix.ufl
@@ -26,12 +32,6 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
-
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.output import create_split_grid, plot_crack_paths
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 out = pathlib.Path("results/plate")
 if MPI.COMM_WORLD.rank == 0:

@@ -1,7 +1,7 @@
 """``python -m dolfinx_xfem`` is the ``dolfinx-xfem`` command."""
 
-import sys
-
 from dolfinx_xfem.cli import main
+
+import sys
 
 sys.exit(main())

@@ -8,14 +8,6 @@ bath value μ_ex over ``loading.ramp_time`` and is then held until swelling equi
 
 from __future__ import annotations
 
-import dataclasses
-import logging
-import pathlib
-import time as _time
-
-import numpy as np
-import ufl
-
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
 from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
@@ -23,6 +15,14 @@ from dolfinx_xfem.output import HistoryWriter, SwellingVTXOutput
 from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
 from dolfinx_xfem.time_stepping import TimeStepping, linear_ramp, run_time_loop
+
+import dataclasses
+import logging
+import pathlib
+import time as _time
+
+import numpy as np
+import ufl
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

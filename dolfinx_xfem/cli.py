@@ -33,10 +33,10 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dolfinx-xfem`` console script."""
     args = _parser().parse_args(argv)
-    from mpi4py import MPI
-
     from dolfinx_xfem.bead import BeadStudy, bead_study_to_toml, load_bead_study, run_bead_study
     from dolfinx_xfem.logging_utils import configure_logging
+
+    from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
     if args.command == "template":

@@ -7,12 +7,12 @@ centre and the point (R_core, 0) are mesh vertices, for the two point supports.
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.materials import check_fields
+
 import dataclasses
 
 import numpy as np
-
-from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.materials import check_fields
 
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402

@@ -6,13 +6,13 @@ and the CSV history is flushed after every row.
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+
 import csv
 import pathlib
 from collections.abc import Callable, Mapping
 
 import ufl
-
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

@@ -6,13 +6,13 @@ unknown key is a ValueError that names it (``materials.shell.shear_modulus``).
 
 from __future__ import annotations
 
+from dolfinx_xfem.materials import ParameterError
+
 import dataclasses
 import pathlib
 import tomllib
 import types
 import typing
-
-from dolfinx_xfem.materials import ParameterError
 
 __all__ = ["dataclass_from_table", "read_toml", "to_toml"]
 

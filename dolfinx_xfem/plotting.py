@@ -5,14 +5,14 @@ Rendering happens on rank 0 from data gathered over all ranks.
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import import_dolfinx
+
 import os
 import pathlib
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 import ufl
-
-from dolfinx_xfem._dolfinx import import_dolfinx
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

@@ -8,6 +8,10 @@ rejects it (see :mod:`dolfinx_xfem.time_stepping`).
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.materials import Environment, Material, ParameterError
+from dolfinx_xfem.physics import hydrogel
+
 import dataclasses
 import logging
 from collections.abc import Mapping, Sequence
@@ -17,10 +21,6 @@ import basix.ufl
 import numpy as np
 import ufl
 from petsc4py import PETSc
-
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
-from dolfinx_xfem.materials import Environment, Material, ParameterError
-from dolfinx_xfem.physics import hydrogel
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

@@ -13,14 +13,14 @@ needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
 
 from __future__ import annotations
 
+from dolfinx_xfem.materials import check_fields
+
 import dataclasses
 import logging
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from mpi4py import MPI
-
-from dolfinx_xfem.materials import check_fields
 
 __all__ = ["StepRecord", "TimeStepping", "linear_ramp", "run_time_loop"]
 

@@ -1,13 +1,13 @@
 """Run a small bead and save its history (time, outer radius) as .npy; used under mpiexec."""
 
+from dolfinx_xfem.bead import BeadStudy, OutputOptions, run_bead_study
+from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.time_stepping import TimeStepping
+
 import sys
 
 import numpy as np
 from mpi4py import MPI
-
-from dolfinx_xfem.bead import BeadStudy, OutputOptions, run_bead_study
-from dolfinx_xfem.meshes import BeadGeometry
-from dolfinx_xfem.time_stepping import TimeStepping
 
 out = sys.argv[1]
 study = BeadStudy(geometry=BeadGeometry(surface_size=0.04, interior_size=0.08),

@@ -22,9 +22,9 @@ def test_all_names_exist(name):
 
 
 def test_version_from_metadata():
-    import importlib.metadata
-
     import dolfinx_xfem
+
+    import importlib.metadata
 
     assert dolfinx_xfem.__version__ == importlib.metadata.version("dolfinx_xfem")
 

@@ -18,6 +18,10 @@ well within the finest mesh's error, and (c) absolute bounds of 1.5-2 × the err
 the finest mesh (the margin covers gmsh versions meshing slightly differently).
 """
 
+from dolfinx_xfem.bead import BeadStudy, OutputOptions, run_bead_study
+from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.time_stepping import TimeStepping
+
 import dataclasses
 import functools
 
@@ -29,10 +33,6 @@ from mpi4py import MPI
 from reference_laws import N_S0, effective_stress, osmotic_pressure
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
-
-from dolfinx_xfem.bead import BeadStudy, OutputOptions, run_bead_study
-from dolfinx_xfem.meshes import BeadGeometry
-from dolfinx_xfem.time_stepping import TimeStepping
 
 R_CORE, R_INNER, R_OUTER = 0.2, 0.45, 0.5  # mm, paper Figure 1
 G_CORE, G_MIDDLE, G_SHELL = 0.05, 1.5, 4.0  # MPa, the BeadStudy() defaults

@@ -1,5 +1,10 @@
 """The bead study end to end: the CLI, its files, and output written as the run goes."""
 
+from dolfinx_xfem.bead import BeadStudy, OutputOptions, bead_study_to_toml
+from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.output import HistoryWriter
+from dolfinx_xfem.time_stepping import StepRecord, TimeStepping
+
 import csv
 import dataclasses
 import subprocess
@@ -8,11 +13,6 @@ import sys
 import numpy as np
 import pytest
 from mpi4py import MPI
-
-from dolfinx_xfem.bead import BeadStudy, OutputOptions, bead_study_to_toml
-from dolfinx_xfem.meshes import BeadGeometry
-from dolfinx_xfem.output import HistoryWriter
-from dolfinx_xfem.time_stepping import StepRecord, TimeStepping
 
 
 def small_study(directory) -> BeadStudy:
@@ -70,9 +70,9 @@ def test_history_is_on_disk_before_the_run_ends(tmp_path):
 
 
 def test_demo_study_file_is_complete_and_valid():
-    import pathlib
-
     from dolfinx_xfem.bead import load_bead_study
+
+    import pathlib
 
     study = load_bead_study(pathlib.Path(__file__).parents[1] / "demos" / "bead.toml")
     assert study.materials == BeadStudy().materials  # the paper's Table 1

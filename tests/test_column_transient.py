@@ -20,6 +20,8 @@ the top displacement u_top(t) = (δ L / H_a)(1 − Σ_m (2 / M²) exp(−M² c_v
 
 from __future__ import annotations
 
+import dolfinx_xfem as dx
+
 import time
 
 import numpy as np
@@ -27,8 +29,6 @@ import pytest
 import ufl
 from reference_laws import effective_stress, osmotic_pressure
 from scipy.optimize import brentq
-
-import dolfinx_xfem as dx
 
 dolfinx = dx.import_dolfinx()
 from mpi4py import MPI  # noqa: E402

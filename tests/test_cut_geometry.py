@@ -5,6 +5,8 @@ by the crack's half-plane, shoelace areas, and monomial integrals by Green's the
 clipped polygon's edges (no triangulation).
 """
 
+from dolfinx_xfem.xfem import Crack, compute_cut
+
 import os
 
 import basix
@@ -14,8 +16,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mpi4py import MPI
-
-from dolfinx_xfem.xfem import Crack, compute_cut
 
 N = 8
 # More fuzzing, e.g. before a release: DOLFINX_XFEM_FUZZ_EXAMPLES=2000 (random, not derandomized).

@@ -1,14 +1,14 @@
 """Free swelling to equilibrium, and the stress-free start, against independent references."""
 
+import dolfinx_xfem as dx
+from dolfinx_xfem._dolfinx import collapse
+
 import dolfinx
 import numpy as np
 import pytest
 from mpi4py import MPI
 from reference_laws import effective_stress, osmotic_pressure
 from scipy.optimize import brentq
-
-import dolfinx_xfem as dx
-from dolfinx_xfem._dolfinx import collapse
 
 SIDE = 0.1  # mm
 

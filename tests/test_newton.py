@@ -1,13 +1,13 @@
 """The Jacobian is the exact derivative of the residual, so Newton converges quadratically."""
 
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.bead import BeadStudy, create_bead_problem
+from dolfinx_xfem.meshes import BeadGeometry
+
 import numpy as np
 import pytest
 from dolfinx import fem
 from mpi4py import MPI
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.bead import BeadStudy, create_bead_problem
-from dolfinx_xfem.meshes import BeadGeometry
 
 TIGHT = {"snes_rtol": 1e-14, "snes_atol": 1e-14, "snes_max_it": 30}
 

@@ -1,13 +1,13 @@
 """The adaptive loop's rules, on a scripted stand-in for the problem (no finite elements)."""
 
+import dolfinx_xfem as dx
+from dolfinx_xfem.swelling import StepResult
+
 import dataclasses
 
 import numpy as np
 import pytest
 from mpi4py import MPI
-
-import dolfinx_xfem as dx
-from dolfinx_xfem.swelling import StepResult
 
 
 @dataclasses.dataclass

@@ -1,15 +1,15 @@
 """Bad input gives a ValueError that names what was wrong."""
 
+import dolfinx_xfem as dx
+from dolfinx_xfem.bead import BeadStudy, bead_study_to_toml, load_bead_study
+from dolfinx_xfem.meshes import BeadGeometry, check_bead_tags, read_bead_mesh
+
 import dataclasses
 
 import dolfinx
 import numpy as np
 import pytest
 from mpi4py import MPI
-
-import dolfinx_xfem as dx
-from dolfinx_xfem.bead import BeadStudy, bead_study_to_toml, load_bead_study
-from dolfinx_xfem.meshes import BeadGeometry, check_bead_tags, read_bead_mesh
 
 
 @pytest.mark.parametrize(("field", "value", "match"), [

@@ -10,6 +10,12 @@ their difference in crack-mouth opening and strain energy must fall under refine
 below 2 % on the finest meshes.
 """
 
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import basix.ufl
 import dolfinx
 import gmsh
@@ -20,12 +26,6 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 MOUTH, TIP = np.array([0.0, 0.4]), np.array([0.5, 0.55])
 E, NU = 1.0, 0.3

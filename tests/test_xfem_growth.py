@@ -1,6 +1,11 @@
 """Growing a crack between solves: the old field is kept exactly, and the result is the same as
 a fresh set-up with the final crack."""
 
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import basix.ufl
 import dolfinx
 import numpy as np
@@ -8,11 +13,6 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 from test_xfem_conforming import MOUTH, boundary_conditions, sigma, solve
-
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 N = 16
 FIRST_TIP = np.array([0.375, 0.5125])

@@ -1,5 +1,11 @@
 """Interface forms on the crack: length, normal, jump and average, and springs across a crack."""
 
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import basix.ufl
 import dolfinx
 import numpy as np
@@ -8,12 +14,6 @@ import scipy.sparse.linalg
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 
 def setup(degree, angle, n=9, centre=(0.48, 0.53)):

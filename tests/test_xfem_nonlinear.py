@@ -6,6 +6,12 @@ the problem exactly on each side, u± = (F₀ − I) X + c±. With that field he
 boundary, Newton on XFEM must converge to it, quadratically, and keep it to round-off.
 """
 
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import basix.ufl
 import dolfinx
 import numpy as np
@@ -15,12 +21,6 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from scipy.optimize import brentq
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 MU, LMBDA = 1.0, 2.0
 

@@ -6,6 +6,12 @@ outer boundary held at that field, XFEM must reproduce it to round-off: the disc
 is û_i = u^{H(x_i)}(x_i) and ũ_i = c⁺ − c⁻ at enriched nodes.
 """
 
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import basix.ufl
 import dolfinx
 import numpy as np
@@ -14,12 +20,6 @@ import scipy.sparse.linalg
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 E, NU = 1.0, 0.3
 LMBDA, MU = E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 * (1 + NU))

@@ -1,7 +1,13 @@
 """The XFEM plate of test_xfem_conforming on COMM_WORLD; prints energy and mouth opening."""
 
 # The dolfinx wheel needs its MPI loaded (by dolfinx_xfem) before any other FEniCS import.
-import dolfinx_xfem  # noqa: F401, I001
+import dolfinx_xfem  # noqa: F401
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
 import json
 
 import basix.ufl
@@ -11,12 +17,6 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 from test_xfem_conforming import MOUTH, TIP, boundary_conditions, sigma, solve
-
-from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 comm = MPI.COMM_WORLD
 mesh = dolfinx.mesh.create_unit_square(comm, 16, 16)

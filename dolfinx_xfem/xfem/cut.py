@@ -32,12 +32,12 @@ crack, go through is refused with a ValueError.
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.xfem.crack import Crack
+
 import dataclasses
 
 import numpy as np
-
-from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.xfem.crack import Crack
 
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402

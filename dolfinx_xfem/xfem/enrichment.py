@@ -15,11 +15,11 @@ Decisions on shared nodes are reduced over MPI ranks, so every rank agrees.
 
 from __future__ import annotations
 
-import numpy as np
-
 from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 from dolfinx_xfem.xfem.cut import CutData
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
+
+import numpy as np
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

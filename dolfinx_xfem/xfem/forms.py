@@ -10,12 +10,12 @@ after the form's own constants. Growing a crack rebuilds Forms without any JIT.
 
 from __future__ import annotations
 
-import numpy as np
-import ufl
-
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.kernels import SpaceTable, build_cell_wrapper
+
+import numpy as np
+import ufl
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402

@@ -8,12 +8,12 @@ picture is piecewise linear on the pieces).
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.xfem.enrichment import Enrichment
+
 import pathlib
 
 import numpy as np
-
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
-from dolfinx_xfem.xfem.enrichment import Enrichment
 
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402

@@ -14,13 +14,13 @@ fixed to zero by Dirichlet conditions. On a crack, the jump of the field is
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import import_dolfinx
+
 import dataclasses
 from collections.abc import Sequence
 
 import basix.ufl
 import ufl
-
-from dolfinx_xfem._dolfinx import import_dolfinx
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
