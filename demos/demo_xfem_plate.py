@@ -19,7 +19,7 @@
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.output import create_split_grid, plot_crack_paths
+from dolfinx_xfem.xfem.output import SplitVTXWriter, create_split_grid, plot_crack_paths
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 import pathlib
@@ -145,3 +145,11 @@ if mesh.comm.rank == 0:
     plotter.close()
     print(f"wrote {out / 'plate_opened.png'} and {out / 'crack_path.png'}")
 # -
+
+# ## ParaView
+# The same split mesh as a VTX file: open `results/plate/plate_split.bp` in ParaView and use
+# "Warp By Vector" on the displacement.
+
+writer = SplitVTXWriter(enrichment, w, {"displacement": 0}, out / "plate_split.bp")
+writer.write(0.0)
+writer.close()

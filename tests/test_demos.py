@@ -18,5 +18,6 @@ def test_xfem_plate_demo(tmp_path, ranks):
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert "strain energy" in result.stdout
+    assert (tmp_path / "results" / "plate" / "plate_split.bp").exists()
     for name in ("plate_opened.png", "crack_path.png"):
         assert (tmp_path / "results" / "plate" / name).stat().st_size > 10_000

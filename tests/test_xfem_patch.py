@@ -173,3 +173,39 @@ def test_cracks_too_close_are_refused():
     space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 1)])
     with pytest.raises(ValueError, match=r"enriched zones of cracks 'a' and 'b' overlap"):
         Enrichment(space, compute_cut(mesh, cracks))
+
+
+def test_split_mesh_output_carries_the_field_of_each_side(tmp_path):
+    """The split mesh written for ParaView holds u± = ε x + c± on the two sides exactly."""
+    from dolfinx_xfem.xfem.output import SplitVTXWriter
+
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 7, 7)
+    angle, centre = 0.9, np.array([0.52, 0.47])
+    t = np.array([np.cos(angle), np.sin(angle)])
+    n = np.array([-t[1], t[0]])
+    cut = compute_cut(mesh, Crack([centre - 2 * t, centre + 2 * t]))
+    space = create_enriched_functionspace(
+        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
+    enrichment = Enrichment(space, cut)
+    W = space.space
+    w = fem.Function(W)
+    grad, jump = np.array([[0.1, 0.2], [-0.3, 0.05]]), np.array([0.013, -0.021])
+    V, std = collapse(W.sub(0))
+    _, enr = collapse(W.sub(1))
+    x = V.tabulate_dof_coordinates()[:, :2]
+    H = (((x - centre) @ n) >= -cut.tolerance).astype(float)
+    w.x.array[std] = (x @ grad.T + H[:, None] * jump).ravel()
+    w.x.array[enr] = np.where(enrichment.active[0][:, None], jump, 0.0).ravel()
+    writer = SplitVTXWriter(enrichment, w, {"displacement": 0}, tmp_path / "split.bp")
+    writer.write(0.0)
+    writer.close()
+    f = writer.functions[0]
+    split = writer.mesh
+    centroids = split.geometry.x[split.geometry.dofmaps[0]][:, :, :2].mean(axis=1)
+    side = ((centroids - centre) @ n > 0).astype(float)
+    dofs = f.function_space.dofmap.list
+    coords = f.function_space.tabulate_dof_coordinates()[:, :2]
+    expected = coords[dofs] @ grad.T + side[:, None, None] * jump
+    np.testing.assert_allclose(f.x.array.reshape(-1, 2)[dofs], expected, atol=1e-13)
+    assert (tmp_path / "split.bp").exists()
+    assert split.topology.index_map(2).size_local > mesh.topology.index_map(2).size_local

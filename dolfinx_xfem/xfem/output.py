@@ -13,12 +13,14 @@ from dolfinx_xfem.xfem.enrichment import Enrichment
 
 import pathlib
 
+import basix.ufl
 import numpy as np
 
 dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
-__all__ = ["create_split_grid", "plot_crack_paths"]
+__all__ = ["SplitVTXWriter", "create_split_grid", "plot_crack_paths"]
 
 
 def create_split_grid(enrichment: Enrichment, w, field: int = 0):
@@ -92,3 +94,60 @@ def plot_crack_paths(cut, filename: str | pathlib.Path, mesh=None, title: str = 
     fig.savefig(filename, dpi=130, bbox_inches="tight")
     plt.close(fig)
     return filename
+
+
+class SplitVTXWriter:
+    """VTX (ParaView) output of total fields on the split mesh of one crack state.
+
+    The split mesh has three nodes per triangle (so every field is discontinuous, and open at
+    the cracks); each rank keeps its own triangles. Open the file in ParaView and warp by the
+    displacement to see the cracks open. A grown crack needs a new writer (a new file).
+
+    Args:
+        enrichment: the enrichment of the current crack state.
+        w: the solution Function in the enriched space.
+        fields: output name → field index in the enriched space.
+        filename: the ``.bp`` folder to write.
+    """
+
+    def __init__(self, enrichment: Enrichment, w, fields: dict[str, int], filename):
+        self.enrichment, self.w, self.fields = enrichment, w, dict(fields)
+        comm = enrichment.space.space.mesh.comm
+        points, triangles, _ = create_split_grid(enrichment, w, next(iter(self.fields.values())))
+        offset = comm.exscan(len(points)) or 0
+        domain = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
+
+        def keep_local(comm_, nparts, cell_types, cells):
+            return dolfinx.graph.adjacencylist(
+                np.full(len(triangles), comm_.rank, dtype=np.int32))._cpp_object
+
+        import ufl
+
+        self.mesh = dolfinx.mesh.create_mesh(comm, (triangles + offset).astype(np.int64),
+                                             ufl.Mesh(domain), points, partitioner=keep_local)
+        original = self.mesh.geometry.input_global_indices - offset
+        nodes = self.mesh.geometry.dofmaps[0]
+        self.functions, self._maps = [], []
+        W = enrichment.space.space
+        for name, field in self.fields.items():
+            shape = W.sub(field).ufl_element().reference_value_shape
+            V = fem.functionspace(self.mesh, ("Lagrange", 1, tuple(shape)))
+            f = fem.Function(V, name=name)
+            dofs = V.dofmap.list
+            self._maps.append((dofs.ravel(), original[nodes.ravel()]))
+            self.functions.append(f)
+        self.writer = dolfinx.io.VTXWriter(comm, pathlib.Path(filename), self.functions)
+
+    def write(self, time: float) -> None:
+        """Write the current state of ``w`` at ``time``."""
+        for f, (dofs, source), field in zip(self.functions, self._maps, self.fields.values(),
+                                            strict=True):
+            _, _, values = create_split_grid(self.enrichment, self.w, field)
+            bs = f.function_space.dofmap.index_map_bs
+            f.x.array.reshape(-1, bs)[dofs] = values[source]
+            f.x.scatter_forward()
+        self.writer.write(time)
+
+    def close(self) -> None:
+        """Close the file."""
+        self.writer.close()
