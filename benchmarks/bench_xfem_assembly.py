@@ -58,7 +58,8 @@ Run it (from the checkout, with the project's venv)::
     .venv/bin/python benchmarks/bench_xfem_assembly.py --form linear --np 2
     .venv/bin/python benchmarks/bench_xfem_assembly.py --single 1e4     # one JSON line
 
-1e6 cells need about 10 GB of memory and 1.5-2 minutes on one rank.
+1e6 cells need about 8 GB of memory and about 3 minutes on one rank (the whole default run
+about 3.5 minutes).
 """
 
 from __future__ import annotations
@@ -502,7 +503,7 @@ def main_parent(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     rows, failures = [], []
     for size in sizes:
-        print(f"  running {size:g} cells ...", file=sys.stderr, flush=True)
+        print(f"  running {_format_size(size)} cells ...", file=sys.stderr, flush=True)
         try:
             rows.append(run_size(size, args))
             print(f"  ... done in {rows[-1]['process_wall_s']:.1f} s", file=sys.stderr,
@@ -522,8 +523,8 @@ def main_parent(args: argparse.Namespace) -> int:
               "other BCs.\nus/cell = the Jacobian restricted to the XFEM cells, per XFEM cell: "
               "plain FFCx kernel vs cut-cell wrapper\n(less the same call on an empty "
               "subdomain). RSS = peak ru_maxrss, max over ranks.")
-        print(f"\nGrowth step (grow one segment, compute_cut, Enrichment, xfem forms of J and R;"
-              f" wrappers compiled)\n{format_table(rows, GROWTH_COLUMNS)}\n\n"
+        print(f"\nGrowth step (grow one segment, compute_cut, Enrichment, xfem forms of J and R)"
+              f"\n{format_table(rows, GROWTH_COLUMNS)}\n\n"
               "compile = one-off numba compile of the wrappers (first xfem.form of J and R); "
               "1st rebuild = the first growth\nstep, with the wrappers the library compiles "
               "for the new crack (recompiles = how many; 0 expected);\nrebuild = best total of "

@@ -2,6 +2,7 @@
 a fresh set-up with the final crack."""
 
 from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem import forms as xfem_forms
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form as xfem_form
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
@@ -54,7 +55,9 @@ def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up():
     before = field_norms(space, enrichment, w)
 
     grown = first.grow(FINAL_TIP)
+    compiled = len(xfem_forms._WRAPPERS)
     enrichment2, a2, L2, bcs2 = forms(mesh, space, grown)
+    assert len(xfem_forms._WRAPPERS) == compiled  # a new crack state needs no new compile
     assert len(enrichment2.xfem_cells) > len(enrichment.xfem_cells)
     newly = enrichment2.active[0] & ~enrichment.active[0]
     assert newly.any()

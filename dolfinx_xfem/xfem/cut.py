@@ -286,6 +286,11 @@ def compute_cut(mesh, cracks) -> CutData:
             candidates = np.nonzero(np.all(lo - tolerance <= seg_hi, axis=1)
                                     & np.all(hi + tolerance >= seg_lo, axis=1))[0]
             length = np.linalg.norm(b - a)
+            # Only cells with vertices on both sides of (or on) the segment's line can hold it.
+            normal = np.array([a[1] - b[1], b[0] - a[0]]) / length
+            side = (vertices[candidates] - a) @ normal
+            candidates = candidates[(side.min(axis=1) <= tolerance)
+                                    & (side.max(axis=1) >= -tolerance)]
             for cell in candidates:
                 clipped = _clip_segment(vertices[cell], a, b, tolerance)
                 if clipped is None or (clipped[1] - clipped[0]) * length <= tolerance:

@@ -144,7 +144,8 @@ def _ordered_coefficients(ufl_form, compiled):
 
 
 def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Form | None = None,
-         form_compiler_options: dict | None = None, jit_options: dict | None = None) -> fem.Form:
+         histories=(), form_compiler_options: dict | None = None,
+         jit_options: dict | None = None) -> fem.Form:
     """A dolfinx Form of bulk and crack-interface UFL forms on the cracked mesh.
 
     In the bulk form the standard fields of the enriched space (``space.split``) take, on each
@@ -157,6 +158,8 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
         ufl_form: the bulk form (cell integrals; facet integrals away from the cracks), or None.
         enrichment: the enrichment of the space by the current cracks.
         interface: the crack form (one ``ds`` integral), with the same arguments, or None.
+        histories: the :class:`~dolfinx_xfem.xfem.history.InterfaceHistory` objects whose
+            ``function`` the interface form uses; each reads its stored point values.
         form_compiler_options: passed to :func:`dolfinx.fem.form`.
         jit_options: passed to :func:`dolfinx.fem.form`.
 
@@ -184,10 +187,16 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
         for c in f.constants():
             if all(c is not d for d in constants):
                 constants.append(c)
+    history_of = {id(h.function): h for h in histories}
+    for h in histories:
+        if h.enrichment is not enrichment:
+            raise ValueError(f"history '{h.function.name}' belongs to another crack state; "
+                             "use InterfaceHistory.transfer")
     coef_offsets = np.cumsum([0] + [c.function_space.element.space_dimension
                                     for c in coefficients])
     const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in constants])
-    layout = _Layout(enrichment, spaces + [c.function_space for c in coefficients])
+    layout = _Layout(enrichment, spaces + [c.function_space for c in coefficients
+                                           if id(c) not in history_of])
     arg_tables = [layout.table(V) for V in spaces]
     bulk_index = _record_index(mesh, enrichment.xfem_cells)
     interface_index = _record_index(mesh, enrichment.interface_cells)
@@ -199,14 +208,27 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
     records = [fem.Constant(mesh, r if r.size else np.zeros(1))
                for r in (bulk_records, interface_records)]
     index_offsets = (int(coef_offsets[-1]), int(coef_offsets[-1]) + 1)
-    records_offsets = (int(const_offsets[-1]), int(const_offsets[-1]) + max(bulk_records.size, 1))
+    # The directory (offsets of the records and histories, whose sizes change with the crack
+    # state) sits right after the user's constants, at an offset that does not.
+    directory_offset = int(const_offsets[-1])
+    sizes = [max(bulk_records.size, 1), max(interface_records.size, 1)] + [
+        max(h.values.size, 1) for h in histories]
+    starts = directory_offset + 2 + len(histories) + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    directory = fem.Constant(mesh, starts.astype(np.float64))
+    history_slot = {id(h.function): s for s, h in enumerate(histories)}
 
     def wrapped(f, compiled, address, active, facet, which):
         own = _ordered_coefficients(f, compiled)
         own_offsets = np.cumsum([0] + [c.function_space.element.space_dimension for c in own])
         coefs = [(layout.table(c.function_space),
                   int(coef_offsets[next(k for k, d in enumerate(coefficients) if d is c)]),
-                  int(own_offsets[j])) for j, c in enumerate(own) if j in active]
+                  int(own_offsets[j])) for j, c in enumerate(own)
+                 if j in active and id(c) not in history_of]
+        hist = [(int(own_offsets[j]), history_of[id(c)].interpolation,
+                 history_slot[id(c)]) for j, c in enumerate(own)
+                if j in active and id(c) in history_of]
+        if hist and not facet:
+            raise ValueError("crack histories can only be used in the interface form")
         own_consts = list(f.constants())
         own_const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in own_consts])
         consts = [(int(const_offsets[next(k for k, d in enumerate(constants) if d is c)]),
@@ -215,13 +237,14 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
         key = (address, facet, which, layout.record_size,
                tuple(tuple(t.rows.ravel()) for t in arg_tables),
                tuple((tuple(t.rows.ravel()), a, b) for t, a, b in coefs), tuple(consts),
-               index_offsets, records_offsets)
+               index_offsets[which], directory_offset,
+               tuple((a, L.tobytes(), b) for a, L, b in hist))
         if key not in _WRAPPERS:
             _WRAPPERS[key] = build_cell_wrapper(
                 address, len(spaces), arg_tables, coefs, int(own_offsets[-1]), consts,
-                int(own_const_offsets[-1]), index_offsets[which], records_offsets[which],
+                int(own_const_offsets[-1]), index_offsets[which], directory_offset, which,
                 layout.record_size, layout.piece_size, MAX_PIECES, layout.element_dims,
-                layout.b_offsets, layout.shift_offsets, facet=facet)
+                layout.b_offsets, layout.shift_offsets, facet=facet, histories=hist)
         actives = [next(k for k, d in enumerate(coefficients) if d is own[j]) for j in active]
         return _WRAPPERS[key], np.array(actives + [len(coefficients) + which], dtype=np.int8)
 
@@ -261,11 +284,13 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
     cpp_form = formtype([V._cpp_object for V in spaces], integrals,
                         [c._cpp_object for c in coefficients]
                         + [bulk_index._cpp_object, interface_index._cpp_object],
-                        [c._cpp_object for c in constants] + [r._cpp_object for r in records],
+                        [c._cpp_object for c in constants] + [directory._cpp_object]
+                        + [r._cpp_object for r in records]
+                        + [h.constant._cpp_object for h in histories],
                         any(c._cpp_object.needs_facet_permutations for _, c in parts), [],
                         mesh._cpp_object)
     first = parts[0][1]
     result = fem.Form(cpp_form, first.ufcx_form, first.code, first.module)
-    result._xfem_keepalive = (parts, bulk_index, interface_index, records, coefficients,
-                              constants)
+    result._xfem_keepalive = (parts, bulk_index, interface_index, directory, records,
+                              coefficients, constants, tuple(histories))
     return result

@@ -78,9 +78,10 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
                        coefficients: list[tuple[SpaceTable, int, int]],
                        kernel_coefficient_size: int,
                        constants: list[tuple[int, int, int]], kernel_constant_size: int,
-                       index_offset: int, records_offset: int, record_size: int,
+                       index_offset: int, directory_offset: int, which: int, record_size: int,
                        piece_size: int, max_pieces: int, element_dims: np.ndarray,
-                       b_offsets: np.ndarray, shift_offsets: np.ndarray, facet: bool = False):
+                       b_offsets: np.ndarray, shift_offsets: np.ndarray, facet: bool = False,
+                       histories: list[tuple[int, np.ndarray, int]] = ()):
     """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
     Args:
@@ -94,7 +95,10 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
         kernel_constant_size: length of the kernel's own packed constants.
         index_offset: position of the cell's record number (a DG0 coefficient) in the packed
             coefficients.
-        records_offset: position of the records (a Constant) in the packed constants.
+        directory_offset: position, in the packed constants, of the directory: the offsets
+            of the bulk records, the interface records and each history's values (read at run
+            time, so that a crack state of another size needs no new compile).
+        which: 0 for the bulk records, 1 for the interface records.
         record_size: length of one cell's record.
         piece_size: length of one piece's block in a record.
         max_pieces: pieces per record.
@@ -103,6 +107,9 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
         shift_offsets: where each enriched field's shifts start in a piece block.
         facet: the FFCx kernel is an exterior-facet kernel, called on facet 0 of each piece
             (the crack segment).
+        histories: (offset in the kernel's coefficients, interpolation matrix (nodes ×
+            points), slot of its offset in the directory) of each history coefficient: its
+            values on piece k are L @ values[k].
     """
     kernel = _UFCX_KERNEL(kernel_address)
     dims = [t.dim for t in arguments] + [1] * (2 - rank)
@@ -123,14 +130,28 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
     b_offsets = np.asarray(b_offsets, dtype=np.int64)
     shift_offsets = np.asarray(shift_offsets, dtype=np.int64)
     w_size = max(kernel_coefficient_size, 1)
+    num_histories = len(histories)
+    hist_dst = np.array([h[0] for h in histories] + [0], dtype=np.int64)
+    hist_src = np.array([h[2] for h in histories] + [0], dtype=np.int64)
+    hist_rows = np.array([h[1].shape[0] for h in histories] + [0], dtype=np.int64)
+    hist_cols = np.array([h[1].shape[1] for h in histories] + [0], dtype=np.int64)
+    hist_start = np.cumsum([0] + [h[1].size for h in histories]).astype(np.int64)
+    hist_L = np.concatenate([h[1].ravel() for h in histories] + [np.zeros(1)])
     c_size = max(kernel_constant_size, 1)
 
     @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
         w = numba.carray(w_, (index_offset + 1,))
         k = int(w[index_offset])
-        start = records_offset + k * record_size
-        c = numba.carray(c_, (start + record_size,))
+        directory = numba.carray(c_, (directory_offset + 2 + num_histories,))
+        start = int(directory[directory_offset + which]) + k * record_size
+        extent = start + record_size
+        for r in range(const_table.shape[0]):
+            extent = max(extent, const_table[r, 0] + const_table[r, 2])
+        for h in range(num_histories):
+            extent = max(extent, int(directory[directory_offset + 2 + hist_src[h]])
+                         + (k + 1) * hist_cols[h])
+        c = numba.carray(c_, (extent,))
         record = c[start:start + record_size]
         c_T = np.zeros(c_size)
         for r in range(const_table.shape[0]):
@@ -159,6 +180,14 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
                     for i in range(n):
                         s += Mc[a, i] * w[coef_src[j] + i]
                     w_T[coef_dst[j] + a] = s
+            for h in range(num_histories):
+                nr, nc = hist_rows[h], hist_cols[h]
+                src = int(c[directory_offset + 2 + hist_src[h]]) + k * nc
+                for a in range(nr):
+                    s = 0.0
+                    for j in range(nc):
+                        s += hist_L[hist_start[h] + a * nc + j] * c[src + j]
+                    w_T[hist_dst[h] + a] = s
             if rank > 0:
                 _transfer(M0, rows0, piece, element_dims, b_offsets, shift_offsets)
             if rank > 1:

@@ -1,0 +1,130 @@
+"""History on the cracks: values stored at the quadrature points of every crack segment.
+
+Cohesive laws remember the largest opening reached at each point of a crack (paper eq. 14);
+here such values live at the Gauss points of each segment (the points FFCx uses for a ``ds``
+integral of the same quadrature degree). An interface form reads them through
+:attr:`InterfaceHistory.function`, a DG_k Function (k = points − 1) that UFL sees as any
+coefficient; on each segment the wrapper kernel gives it the values stored for that segment
+(the degree-k polynomial through them, so exactly them at the Gauss points). Update
+:attr:`InterfaceHistory.values` only after a step has converged, then :meth:`sync`.
+"""
+
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.xfem.enrichment import Enrichment
+
+import basix
+import numpy as np
+
+dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
+
+__all__ = ["InterfaceHistory"]
+
+
+class InterfaceHistory:
+    """Scalar values at the Gauss points of the owned crack segments of an enrichment.
+
+    Args:
+        enrichment: the enrichment whose crack segments carry the history.
+        quadrature_degree: degree of the segment quadrature; use the same in the interface
+            form's ``ds`` metadata so that the form sees exactly the stored values.
+        name: name of the UFL-visible function.
+        initial: the value of points that have no history yet.
+    """
+
+    def __init__(self, enrichment: Enrichment, quadrature_degree: int, name: str = "history",
+                 initial: float = 0.0):
+        mesh = enrichment.space.space.mesh
+        self.enrichment, self.quadrature_degree = enrichment, quadrature_degree
+        self.initial = initial
+        points, self.weights = basix.make_quadrature(basix.CellType.interval, quadrature_degree)
+        self.points = points[:, 0]
+        k = len(self.points) - 1
+        self.function = fem.Function(fem.functionspace(mesh, ("DG", k)), name=name)
+        owned = enrichment.cut.segment_cell < mesh.topology.index_map(2).size_local
+        self.segments = enrichment.cut.segments[owned]
+        self.values = np.full((len(self.segments), len(self.points)), float(initial))
+        self.constant = fem.Constant(mesh, np.zeros(max(self.values.size, 1)))
+        self.sync()
+        self.interpolation = self._interpolation_matrix(self.function.function_space, k)
+
+    def _interpolation_matrix(self, V, k: int) -> np.ndarray:
+        """The (T's DG_k nodes × points) matrix from point values to node values.
+
+        Node values of the polynomial through the point values on facet 0 of a piece (the
+        segment, parametrised by y from vertex 1 to vertex 2); other nodes do not matter there.
+        """
+        element = V.ufl_element().basix_element
+        if k == 0:
+            return np.ones((1, 1))
+        nodes = element.points
+        L = np.zeros((len(nodes), len(self.points)))
+        on_facet = np.abs(nodes[:, 0] + nodes[:, 1] - 1.0) < 1e-12
+        for a in np.nonzero(on_facet)[0]:
+            s = nodes[a, 1]
+            for j, sj in enumerate(self.points):
+                others = np.delete(self.points, j)
+                L[a, j] = np.prod((s - others) / (sj - others))
+        return L
+
+    def sync(self) -> None:
+        """Copy :attr:`values` into the Constant that the kernels read."""
+        if self.values.size:
+            self.constant.value[:] = self.values.ravel()
+
+    def quadrature_points(self) -> np.ndarray:
+        """(segments, points, 2) physical coordinates of the Gauss points."""
+        p, q = self.segments[:, 0], self.segments[:, 1]
+        return p[:, None, :] + self.points[None, :, None] * (q - p)[:, None, :]
+
+    def normals(self) -> np.ndarray:
+        """(segments, 2) unit crack normals, pointing to Ω⁺."""
+        t = self.segments[:, 1] - self.segments[:, 0]
+        n = np.stack([-t[:, 1], t[:, 0]], axis=1)
+        return n / np.linalg.norm(n, axis=1)[:, None]
+
+    def evaluate_jump(self, w, field: int) -> np.ndarray:
+        """(segments, points, block size) jump [[f]] = Σ φ_i f̃_i of ``field`` at the points."""
+        enrichment = self.enrichment
+        space = enrichment.space
+        W = space.space
+        mesh = W.mesh
+        V, _ = collapse(W.sub(field))
+        _, enr = collapse(W.sub(space.enriched_subspace(field)))
+        bs = V.dofmap.index_map_bs
+        element = V.ufl_element()
+        scalar = element.sub_elements[0] if element.block_size > 1 else element
+        values = w.x.array[enr].reshape(-1, bs)
+        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
+        points = self.quadrature_points()
+        out = np.zeros((len(self.segments), len(self.points), bs))
+        for s, cell in enumerate(enrichment.interface_cells):
+            x = geometry[cell]
+            Jinv = np.linalg.inv(np.array([x[1] - x[0], x[2] - x[0]]).T)
+            X = (points[s] - x[0]) @ Jinv.T
+            phi = scalar.basix_element.tabulate(0, X)[0, :, :, 0]
+            out[s] = phi @ values[V.dofmap.list[cell]]
+        return out
+
+    def transfer(self, enrichment: Enrichment) -> "InterfaceHistory":
+        """The history on a new crack state (same mesh).
+
+        A cell whose segment is unchanged keeps its values; new segments start from
+        ``initial``.
+
+        "Unchanged" allows the end points to move by 1e-3 of the segment's length: where a
+        crack grows from a tip on an edge, the old last cell may see a sliver of the new
+        segment within the geometric tolerance, which moves its chord a little.
+        """
+        new = InterfaceHistory(enrichment, self.quadrature_degree, self.function.name,
+                               self.initial)
+        old_cells = {int(c): i for i, c in enumerate(self.enrichment.interface_cells)}
+        for i, cell in enumerate(enrichment.interface_cells):
+            j = old_cells.get(int(cell))
+            if j is None:
+                continue
+            length = np.linalg.norm(self.segments[j, 1] - self.segments[j, 0])
+            if np.max(np.abs(new.segments[i] - self.segments[j])) <= 1e-3 * length:
+                new.values[i] = self.values[j]
+        new.sync()
+        return new
