@@ -15,7 +15,7 @@ Decisions on shared nodes are reduced over MPI ranks, so every rank agrees.
 
 from __future__ import annotations
 
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.cut import CutData
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
 
@@ -57,7 +57,7 @@ class Enrichment:
         nonzero_cells = np.zeros(num_cells, dtype=bool)
         nonzero_by_field, node_crack = [], []
         for field in space.enriched:
-            V, _ = collapse(W.sub(field))
+            V, _ = space.collapsed(field)
             dofmap = V.dofmap.list[:num_cells]
             x = V.tabulate_dof_coordinates()[:, :2]
             H, crack_of = self._node_heaviside(cut, x)
@@ -75,7 +75,7 @@ class Enrichment:
             nonzero_cells |= np.any(nonzero & active[dofmap], axis=1)
             nonzero_by_field.append(nonzero)
             node_crack.append(crack_of)
-            self.bcs.append(self._zero_inactive(W, space.enriched_subspace(field), ~active))
+            self.bcs.append(self._zero_inactive(space, space.enriched_subspace(field), ~active))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
         self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
         self._build_pieces(mesh, split)
@@ -129,8 +129,9 @@ class Enrichment:
         return vec.array > 0.5
 
     @staticmethod
-    def _zero_inactive(W, subspace: int, inactive: np.ndarray):
-        V, to_parent = collapse(W.sub(subspace))
+    def _zero_inactive(space, subspace: int, inactive: np.ndarray):
+        W = space.space
+        V, to_parent = space.collapsed(subspace)
         bs = V.dofmap.index_map_bs
         nodes = np.nonzero(inactive)[0]
         collapsed = (nodes[:, None] * bs + np.arange(bs)).ravel().astype(np.int32)

@@ -9,7 +9,7 @@ coefficient; on each segment the wrapper kernel gives it the values stored for t
 :attr:`InterfaceHistory.values` only after a step has converged, then :meth:`sync`.
 """
 
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 
 import basix
@@ -89,8 +89,8 @@ class InterfaceHistory:
         space = enrichment.space
         W = space.space
         mesh = W.mesh
-        V, _ = collapse(W.sub(field))
-        _, enr = collapse(W.sub(space.enriched_subspace(field)))
+        V, _ = space.collapsed(field)
+        _, enr = space.collapsed(space.enriched_subspace(field))
         bs = V.dofmap.index_map_bs
         element = V.ufl_element()
         scalar = element.sub_elements[0] if element.block_size > 1 else element

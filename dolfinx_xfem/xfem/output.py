@@ -8,7 +8,7 @@ picture is piecewise linear on the pieces).
 
 from __future__ import annotations
 
-from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 
 import pathlib
@@ -33,14 +33,14 @@ def create_split_grid(enrichment: Enrichment, w, field: int = 0):
     space = enrichment.space
     W = space.space
     mesh = W.mesh
-    V, std_map = collapse(W.sub(field))
+    V, std_map = space.collapsed(field)
     bs = V.dofmap.index_map_bs
     num_owned = mesh.topology.index_map(2).size_local
     dofmap = V.dofmap.list[:num_owned]
     values_std = w.x.array[std_map].reshape(-1, bs)
     values_enr = None
     if field in space.enriched:
-        _, enr_map = collapse(W.sub(space.enriched_subspace(field)))
+        _, enr_map = space.collapsed(space.enriched_subspace(field))
         values_enr = w.x.array[enr_map].reshape(-1, bs)
         slot = space.enriched.index(field)
     element = V.ufl_element()

@@ -14,7 +14,7 @@ fixed to zero by Dirichlet conditions. On a crack, the jump of the field is
 
 from __future__ import annotations
 
-from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 
 import dataclasses
 from collections.abc import Sequence
@@ -42,6 +42,13 @@ class EnrichedFunctionSpace:
     space: fem.FunctionSpace
     num_fields: int
     enriched: tuple[int, ...]
+    _collapsed: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    def collapsed(self, subspace: int):
+        """(collapsed space, dof map into the mixed space) of a sub-space, computed once."""
+        if subspace not in self._collapsed:
+            self._collapsed[subspace] = collapse(self.space.sub(subspace))
+        return self._collapsed[subspace]
 
     def enriched_subspace(self, field: int) -> int:
         """Index of the sub-space holding the enriched copy of ``field``."""
