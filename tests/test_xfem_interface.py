@@ -109,3 +109,44 @@ def test_springs_across_a_crack_in_a_bar(degree):
           f"expected F/k = {force / k:.12f}")
     np.testing.assert_allclose(opening, force / k, rtol=1e-10)
     np.testing.assert_allclose(jumps @ t, 0.0, atol=1e-12)
+
+
+def test_crack_field_lives_on_the_crack():
+    """A P1 crack field (like μ_d) in a space with an enriched P2 displacement: projecting a
+    linear function of arc length onto the crack recovers it at the crack's nodes' traces."""
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 8, 8)
+    t = np.array([np.cos(0.3), np.sin(0.3)])
+    centre = np.array([0.5, 0.45])
+    cut = compute_cut(mesh, Crack([centre - 2 * t, centre + 2 * t]))
+    space = create_enriched_functionspace(
+        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,)),
+               basix.ufl.element("P", "triangle", 1)], crack_fields=[1])
+    assert space.enriched == (0,) and space.crack_fields == (1,)
+    enrichment = Enrichment(space, cut)
+    W = space.space
+    (_, mu_d), _ = space.split(ufl.TrialFunction(W))
+    (_, eta), _ = space.split(ufl.TestFunction(W))
+    x = ufl.SpatialCoordinate(mesh)
+    g = 0.3 + 0.7 * (x[0] * t[0] + x[1] * t[1])  # linear along the crack
+    a = xfem_form(None, enrichment, interface=mu_d * eta * ufl.ds)
+    L = xfem_form(None, enrichment, interface=g * eta * ufl.ds)
+    A = fem.assemble_matrix(a).to_scipy().tocsr()
+    b = fem.assemble_vector(L).array
+    fixed = np.unique(np.concatenate([bc.dof_indices()[0] for bc in enrichment.bcs]))
+    V, mu_map = collapse(W.sub(1))
+    free = np.setdiff1d(mu_map, fixed)  # the crack field's unknowns left free: on the crack
+    on_crack_cells = np.unique(V.dofmap.list[enrichment.interface_cells])
+    np.testing.assert_array_equal(np.sort(free), np.sort(mu_map[on_crack_cells]))
+    solution = np.zeros(A.shape[0])
+    solution[free] = scipy.sparse.linalg.spsolve(A[free][:, free].tocsc(), b[free])
+    # The projection of a linear function onto the P1 traces is the function itself, so the
+    # field evaluated on the crack equals g there.
+    mu = fem.Function(V)
+    mu.x.array[:] = solution[mu_map]
+    for s in np.linspace(-0.3, 0.3, 7):
+        p = centre + s * t
+        point = np.array([[*p, 0.0]])
+        tree = dolfinx.geometry.bb_tree(mesh, 2)
+        cells = dolfinx.geometry.compute_colliding_cells(
+            mesh, dolfinx.geometry.compute_collisions_points(tree, point), point).links(0)
+        assert mu.eval(point, cells[:1])[0] == pytest.approx(0.3 + 0.7 * (p @ t), rel=1e-10)

@@ -37,7 +37,8 @@ class Enrichment:
         shifts: per XFEM cell, per piece, per enriched field: (H_piece − H(x_i)) for the
             cell's nodes in element order, 0 for nodes that are not enriched.
         active: per enriched field, a bool array over the field's local nodes.
-        bcs: Dirichlet conditions fixing the enriched unknowns of the other nodes to zero.
+        bcs: Dirichlet conditions fixing to zero the enriched unknowns of the other nodes, and
+            the crack fields' unknowns away from the cracks.
         interface_cells: owned cells that integrate a crack segment, with
         interface_pieces, interface_reference, interface_shifts: their pieces (see
             :meth:`_build_interface`), laid out like ``pieces``.
@@ -76,6 +77,14 @@ class Enrichment:
             nonzero_by_field.append(nonzero)
             node_crack.append(crack_of)
             self.bcs.append(self._zero_inactive(space, space.enriched_subspace(field), ~active))
+        for field in space.crack_fields:
+            # A crack field lives on the nodes of the cells that hold crack segments.
+            V, _ = space.collapsed(field)
+            on_crack = np.zeros(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
+                                dtype=bool)
+            on_crack[V.dofmap.list[cut.segment_cell].ravel()] = True
+            on_crack = self._reduce_over_ranks(V, on_crack)
+            self.bcs.append(self._zero_inactive(space, field, ~on_crack))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
         self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
         self._build_pieces(mesh, split)

@@ -37,11 +37,15 @@ class EnrichedFunctionSpace:
         num_fields: number of standard fields m; sub-space i < m is field i.
         enriched: indices of the enriched fields; sub-space m + k is the copy of
             ``enriched[k]``.
+        crack_fields: indices of standard fields that live on the cracks only (e.g. the crack
+            chemical potential μ_d of the ELP model): their unknowns away from the cracks'
+            cells are fixed to zero; use them in interface forms.
     """
 
     space: fem.FunctionSpace
     num_fields: int
     enriched: tuple[int, ...]
+    crack_fields: tuple[int, ...] = ()
     _collapsed: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def collapsed(self, subspace: int):
@@ -60,20 +64,26 @@ class EnrichedFunctionSpace:
         return tuple(parts[: self.num_fields]), tuple(parts[self.num_fields:])
 
 
-def create_enriched_functionspace(mesh, elements: Sequence, enriched: Sequence[int] | None = None
-                                  ) -> EnrichedFunctionSpace:
+def create_enriched_functionspace(mesh, elements: Sequence, enriched: Sequence[int] | None = None,
+                                  crack_fields: Sequence[int] = ()) -> EnrichedFunctionSpace:
     """Create the enriched mixed space of ``elements`` (basix.ufl elements, one per field).
 
     Args:
         mesh: a triangle mesh with affine geometry.
         elements: the standard fields' elements: Lagrange, scalar or blocked, degree <= 2.
-        enriched: which fields get a Heaviside enrichment (default: all).
+        enriched: which fields get a Heaviside enrichment (default: all but crack fields).
+        crack_fields: which fields live on the cracks only (not enriched).
 
     Raises:
         ValueError: for elements the cut-cell machinery cannot transfer exactly.
     """
     elements = list(elements)
-    enriched = tuple(range(len(elements)) if enriched is None else sorted(set(enriched)))
+    crack_fields = tuple(sorted(set(crack_fields)))
+    enriched = tuple([k for k in range(len(elements)) if k not in crack_fields]
+                     if enriched is None else sorted(set(enriched)))
+    if set(enriched) & set(crack_fields):
+        raise ValueError(f"fields {sorted(set(enriched) & set(crack_fields))} cannot be both "
+                         "enriched and crack fields")
     if not elements:
         raise ValueError("create_enriched_functionspace needs at least one element")
     for i, element in enumerate(elements):
@@ -82,7 +92,9 @@ def create_enriched_functionspace(mesh, elements: Sequence, enriched: Sequence[i
         if not (be.interpolation_is_identity and be.dof_transformations_are_identity):
             raise ValueError(f"element {i} ({element}) is not supported: cut cells need a nodal "
                              "element without dof transformations (Lagrange of degree <= 2)")
-    if any(not 0 <= k < len(elements) for k in enriched):
-        raise ValueError(f"enriched field indices {enriched} out of range 0..{len(elements) - 1}")
+    if any(not 0 <= k < len(elements) for k in enriched + crack_fields):
+        raise ValueError(f"field indices {enriched + crack_fields} out of range "
+                         f"0..{len(elements) - 1}")
     mixed = basix.ufl.mixed_element(elements + [elements[k] for k in enriched])
-    return EnrichedFunctionSpace(fem.functionspace(mesh, mixed), len(elements), enriched)
+    return EnrichedFunctionSpace(fem.functionspace(mesh, mixed), len(elements), enriched,
+                                 crack_fields)
