@@ -268,3 +268,24 @@ def test_bad_crack_input():
         Crack([[0, 0], [0, 0]])
     with pytest.raises(ValueError, match=r"'at' must be"):
         Crack([[0, 0], [1, 0]]).grow([2, 0], at="middle")
+
+
+def test_tip_on_a_vertex_closes_the_jump_there():
+    from dolfinx_xfem.xfem.enrichment import Enrichment
+    from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+
+    import basix.ufl
+
+    mesh = MESHES["right"]
+    tip = np.array([0.5, 0.5])  # a mesh vertex; the crack also passes through (0.25, 0.375)
+    cut = compute_cut(mesh, Crack([[-0.1, 0.2], tip]))
+    check_well_formed(mesh, cut)
+    np.testing.assert_allclose(cut.cracks[0].points[-1], tip)
+    assert len(cut.tip_edges) == 1
+    np.testing.assert_allclose(cut.tip_edges[0], [tip, tip])
+    space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 1)])
+    enrichment = Enrichment(space, cut)
+    x = space.collapsed(0)[0].tabulate_dof_coordinates()[:, :2]
+    at_tip = np.linalg.norm(x - tip, axis=1) < 1e-12
+    assert not enrichment.active[0][at_tip].any()
+    assert enrichment.active[0].sum() > 4
