@@ -36,3 +36,18 @@ def test_nonlinear_xfem_on_2_ranks():
                              str(HERE / "test_xfem_nonlinear.py")],
                             capture_output=True, text=True, timeout=600, cwd=HERE)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.mpi
+def test_tips_and_enriched_nodes_do_not_depend_on_the_partition():
+    def counts(ranks):
+        result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n",
+                                 str(ranks), sys.executable, str(HERE / "xfem_tips_script.py")],
+                                check=True, capture_output=True, text=True, timeout=600)
+        return json.loads(result.stdout.strip().splitlines()[-1])
+
+    serial = np.array(counts(1))
+    for ranks in (2, 3):
+        parallel = np.array(counts(ranks))
+        np.testing.assert_array_equal(parallel[:, :2], serial[:, :2])  # nodes, XFEM cells
+        np.testing.assert_allclose(parallel[:, 2], serial[:, 2], atol=1e-14)  # farthest node

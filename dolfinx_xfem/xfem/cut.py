@@ -119,14 +119,32 @@ def _exit_parameter(tri: np.ndarray, p: np.ndarray, t: np.ndarray) -> float:
     return max(best, 0.0)
 
 
-def _owned_cell_containing(mesh, tree, point) -> int:
-    """Local index of an owned cell containing point, or −1."""
-    p = np.zeros((1, 3))
-    p[0, :2] = point
-    candidates = dolfinx.geometry.compute_collisions_points(tree, p)
-    cells = dolfinx.geometry.compute_colliding_cells(mesh, candidates, p).links(0)
-    cells = cells[cells < mesh.topology.index_map(2).size_local]
-    return int(cells[0]) if len(cells) else -1
+def _locate(mesh, vertices: np.ndarray, point: np.ndarray) -> tuple[int, float]:
+    """The owned cell that contains ``point`` best, chosen the same way on every rank.
+
+    Containment is the exact barycentric test (dolfinx's collision search has an absolute
+    tolerance of about 1e-6, too coarse for small cells). Returns ``(cell, margin)``: the
+    local cell on the rank that has it (−1 elsewhere) and its smallest barycentric
+    coordinate (negative when the point is outside the mesh).
+    """
+    num_owned = mesh.topology.index_map(2).size_local
+    tri = vertices[:num_owned]
+    best_cell, best = -1, -np.inf
+    if num_owned:
+        near = np.nonzero(np.all(tri.min(axis=1) <= point + 1e-9, axis=1)
+                          & np.all(tri.max(axis=1) >= point - 1e-9, axis=1))[0]
+        if near.size == 0:
+            near = np.arange(num_owned)
+        a, b, c = tri[near, 0], tri[near, 1], tri[near, 2]
+        det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        r = point - a
+        l1 = (r[:, 0] * (c[:, 1] - a[:, 1]) - r[:, 1] * (c[:, 0] - a[:, 0])) / det
+        l2 = ((b[:, 0] - a[:, 0]) * r[:, 1] - (b[:, 1] - a[:, 1]) * r[:, 0]) / det
+        margin = np.minimum(np.minimum(l1, l2), 1 - l1 - l2)
+        k = int(np.argmax(margin))
+        best_cell, best = int(near[k]), float(margin[k])
+    value, rank = mesh.comm.allreduce((best, mesh.comm.rank), op=MPI.MAXLOC)
+    return (best_cell if rank == mesh.comm.rank else -1), value
 
 
 def snap_tips_to_edges(mesh, crack: Crack, vertices: np.ndarray | None = None):
@@ -139,26 +157,24 @@ def snap_tips_to_edges(mesh, crack: Crack, vertices: np.ndarray | None = None):
         ``(crack, tip_points)``: the snapped crack, and the tip positions (k, 2).
     """
     vertices = _cell_vertices(mesh) if vertices is None else vertices
-    tree = dolfinx.geometry.bb_tree(mesh, 2, padding=0.0)
     h = float(mesh.comm.allreduce(np.max(np.linalg.norm(
         vertices - np.roll(vertices, 1, axis=1), axis=2)) if len(vertices) else 0.0, MPI.MAX))
+    inside = 1e-10  # barycentric (relative) tolerance of "in the mesh"
     tips = []
     for at in ("start", "end"):
         pts = crack.points if at == "end" else crack.points[::-1]
         end, before = pts[-1], pts[-2]
         t = (end - before) / np.linalg.norm(end - before)
         delta = 1e-7 * h
-        ahead = _owned_cell_containing(mesh, tree, end + delta * t)
-        if mesh.comm.allreduce(int(ahead >= 0), MPI.SUM) == 0:
+        if _locate(mesh, vertices, end + delta * t)[1] < -inside:
             continue  # a mouth: the crack leaves the mesh here
-        behind = _owned_cell_containing(mesh, tree, end - delta * t)
+        behind, _ = _locate(mesh, vertices, end - delta * t)
         s = _exit_parameter(vertices[behind], end, t) if behind >= 0 else -np.inf
         s = mesh.comm.allreduce(s, MPI.MAX)
         if s > GEOMETRIC_TOLERANCE * h:
             end = end + s * t
             crack = crack.with_end(end, at)
-            if mesh.comm.allreduce(int(_owned_cell_containing(mesh, tree, end + delta * t) >= 0),
-                                   MPI.SUM) == 0:
+            if _locate(mesh, vertices, end + delta * t)[1] < -inside:
                 continue  # snapped onto the boundary: the end is now a mouth
         tips.append(end)
     return crack, np.array(tips, dtype=np.float64).reshape(-1, 2)
@@ -327,8 +343,15 @@ def compute_cut(mesh, cracks) -> CutData:
     others[np.asarray(crack_cells, dtype=np.int64)] = False
     cell_side[others] = (centroid_distance[others] >= 0).astype(np.int8)
 
-    tip_edges = _tip_edges(vertices, np.concatenate(tip_points) if tip_points else
-                           np.zeros((0, 2)), tolerance)
+    # A rank finds the tip edges of its own cells only; every rank needs all of them.
+    local = _tip_edges(vertices, np.concatenate(tip_points) if tip_points else
+                       np.zeros((0, 2)), tolerance)
+    tip_edges = []
+    for edge in np.concatenate(mesh.comm.allgather(local)).reshape(-1, 2, 2):
+        if not any(np.max(np.abs(np.sort(edge, axis=0) - np.sort(e, axis=0))) <= tolerance
+                   for e in tip_edges):
+            tip_edges.append(edge)
+    tip_edges = np.array(tip_edges, dtype=np.float64).reshape(-1, 2, 2)
     return CutData(
         cracks=tuple(snapped),
         sub_triangles=np.array(subs, dtype=np.float64).reshape(-1, 3, 2),

@@ -69,7 +69,9 @@ class Enrichment:
             nonzero = split[:, None] | (side[:, None] != H[dofmap])
             supported = np.zeros(len(x), dtype=bool)
             np.logical_or.at(supported, dofmap[nonzero], True)
-            active = self._reduce_over_ranks(V, candidate & supported)
+            # The rule is (candidate on some rank) and (supported on some rank).
+            active = (self._reduce_over_ranks(V, candidate)
+                      & self._reduce_over_ranks(V, supported))
             self.active.append(active)
             self._node_side.append(H)
             self._dofmaps.append(dofmap)
@@ -86,6 +88,7 @@ class Enrichment:
             on_crack = self._reduce_over_ranks(V, on_crack)
             self.bcs.append(self._zero_inactive(space, field, ~on_crack))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
+        self.xfem_cell_marker = nonzero_cells  # owned and ghost cells
         self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
         self._build_pieces(mesh, split)
         self._build_interface(mesh)

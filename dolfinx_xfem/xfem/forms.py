@@ -267,7 +267,7 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
                 if integral_type != fem.IntegralType.cell:
                     # (cell, local facet) pairs, one pair per facet and side
                     cells = entities.reshape(-1, 2)[:, 0]
-                    if np.isin(cells, enrichment.xfem_cells).any():
+                    if enrichment.xfem_cell_marker[cells].any():
                         raise NotImplementedError("bulk facet integrals on cells next to a "
                                                   "crack are not supported yet")
                     entries.append((len(entries), address, np.ascontiguousarray(
