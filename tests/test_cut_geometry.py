@@ -233,6 +233,8 @@ def test_interior_crack_tips_land_on_edges(x0, y0, angle, length):
         return
     check_well_formed(mesh, cut)
     snapped = cut.cracks[0]
+    # Snapping is idempotent: a tip on an edge stays where it is.
+    np.testing.assert_array_equal(compute_cut(mesh, snapped).cracks[0].points, snapped.points)
     # The tips moved only forward along the crack, by less than a cell.
     h = cut.cell_size.max()
     for end, original, sign in ((snapped.points[0], crack.points[0], -1),
@@ -289,3 +291,16 @@ def test_tip_on_a_vertex_closes_the_jump_there():
     at_tip = np.linalg.norm(x - tip, axis=1) < 1e-12
     assert not enrichment.active[0][at_tip].any()
     assert enrichment.active[0].sum() > 4
+
+
+def test_mouth_on_a_slanted_boundary_is_a_mouth():
+    """On a rotated square, a crack that starts exactly on the boundary has one tip only."""
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 10, 10)
+    angle = np.pi / 6
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    mesh.geometry.x[:, :2] = mesh.geometry.x[:, :2] @ R.T
+    mouth, tip = R @ np.array([0.0, 0.52]), R @ np.array([0.43, 0.52])
+    cut = compute_cut(mesh, Crack([mouth, tip]))
+    np.testing.assert_allclose(cut.cracks[0].points[0], mouth, atol=1e-15)
+    assert len(cut.tip_edges) == 1
+    assert np.min(np.linalg.norm(cut.tip_edges[0] - mouth, axis=1)) > 0.3
