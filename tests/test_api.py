@@ -10,7 +10,10 @@ MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydroge
            "dolfinx_xfem.materials", "dolfinx_xfem.swelling", "dolfinx_xfem.time_stepping",
            "dolfinx_xfem.meshes", "dolfinx_xfem.bead", "dolfinx_xfem.output",
            "dolfinx_xfem.plotting", "dolfinx_xfem.parameters", "dolfinx_xfem.cli",
-           "dolfinx_xfem.logging_utils"]
+           "dolfinx_xfem.logging_utils", "dolfinx_xfem.xfem", "dolfinx_xfem.xfem.crack",
+           "dolfinx_xfem.xfem.cut", "dolfinx_xfem.xfem.spaces", "dolfinx_xfem.xfem.enrichment",
+           "dolfinx_xfem.xfem.kernels", "dolfinx_xfem.xfem.forms", "dolfinx_xfem.xfem.history",
+           "dolfinx_xfem.xfem.output"]
 
 
 @pytest.mark.parametrize("name", MODULES)
