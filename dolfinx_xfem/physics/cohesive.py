@@ -1,0 +1,88 @@
+r"""The cohesive law of the crack faces (paper eq. 14), in UFL.
+
+Extrinsic exponential softening in the normal direction, with the largest normal opening so far
+κ as history:
+
+.. math:: t_n = \tau_{ult} \exp\left(-\frac{(\kappa^* - \kappa_0)\,\tau_{ult}}{G_c'}\right)
+          \frac{u_n}{\kappa^*}, \qquad \kappa^* = \max(\kappa, u_n, \kappa_0),
+          \qquad G_c' = G_c - \tfrac12 \tau_{ult} \kappa_0 .
+
+On loading (u_n = κ* ≥ κ₀) this is eq. 14, shifted by κ₀; unloading and reloading follow the
+secant to the origin **[choice]**. κ₀ (``initial_opening``) makes the law start finite: a
+freshly inserted crack is stiff (τ_ult/κ₀) rather than rigid, up to the opening κ₀ where it
+transmits τ_ult; G_c' is chosen so that ∫₀^∞ t_n du_n = G_c exactly. Closing (u_n < 0) is
+resisted by a penalty (``contact_stiffness``) **[choice]**, and shear by
+t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**.
+"""
+
+from dolfinx_xfem.materials import check_fields
+
+import dataclasses
+
+import ufl
+
+__all__ = ["CohesiveLaw"]
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class CohesiveLaw:
+    """Parameters of the cohesive crack faces."""
+
+    ultimate_strength: float = 0.52
+    """τ_ult, the normal traction at which the crack opens [MPa]."""
+    fracture_toughness: float = 0.01
+    """G_c, the work of separation per unit crack area [N/mm]."""
+    shear_stiffness: float = 1.0
+    """d_s, shear stiffness of the unopened crack [MPa/mm]."""
+    contact_stiffness: float = 1.0e3
+    """Penalty stiffness against interpenetration [MPa/mm]."""
+    initial_opening: float = 1.0e-5
+    """κ₀, opening at which a fresh crack transmits τ_ult [mm]; ≪ G_c/τ_ult."""
+
+    def __post_init__(self):
+        check_fields(self, {"ultimate_strength": {"low": 0.0},
+                            "fracture_toughness": {"low": 0.0},
+                            "shear_stiffness": {"low": 0.0, "low_open": False},
+                            "contact_stiffness": {"low": 0.0},
+                            "initial_opening": {"low": 0.0}})
+        if self.initial_opening * self.ultimate_strength >= self.fracture_toughness:
+            raise ValueError(
+                f"CohesiveLaw.initial_opening = {self.initial_opening} mm must be far below "
+                f"G_c/τ_ult = {self.fracture_toughness / self.ultimate_strength} mm")
+
+    @property
+    def softening_toughness(self) -> float:
+        """G_c' = G_c − ½ τ_ult κ₀, the toughness of the exponential branch [N/mm]."""
+        return self.fracture_toughness - 0.5 * self.ultimate_strength * self.initial_opening
+
+    def effective_history(self, opening, kappa):
+        """κ* = max(κ, u_n, κ₀): the largest opening, counting the current one."""
+        return ufl.max_value(ufl.max_value(kappa, opening), self.initial_opening)
+
+    def envelope(self, kappa_star):
+        """The loading curve t(κ*) of eq. 14, shifted by κ₀ [MPa]."""
+        tau = self.ultimate_strength
+        return tau * ufl.exp(-(kappa_star - self.initial_opening) * tau / self.softening_toughness)
+
+    def normal_traction(self, opening, kappa):
+        """t_n for the normal opening u_n = [[u]]·n and history κ [MPa]."""
+        kappa_star = self.effective_history(opening, kappa)
+        cohesive = self.envelope(kappa_star) * opening / kappa_star
+        return ufl.conditional(ufl.ge(opening, 0.0), cohesive, self.contact_stiffness * opening)
+
+    def shear_traction(self, slip, opening, kappa):
+        """t_s for the tangential jump u_s = [[u]]·s [MPa]."""
+        kappa_star = self.effective_history(opening, kappa)
+        decay = self.envelope(kappa_star) / self.ultimate_strength
+        return self.shear_stiffness * decay * slip
+
+    def traction(self, jump, normal, kappa):
+        """The traction vector t = t_n n + t_s s on the crack (2D, s = n rotated by −90°)."""
+        tangent = ufl.as_vector([normal[1], -normal[0]])
+        opening, slip = ufl.dot(jump, normal), ufl.dot(jump, tangent)
+        return (self.normal_traction(opening, kappa) * normal
+                + self.shear_traction(slip, opening, kappa) * tangent)
+
+    def updated_history(self, opening, kappa):
+        """The history after a converged step: max(κ, u_n)."""
+        return ufl.max_value(kappa, opening)
