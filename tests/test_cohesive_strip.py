@@ -1,10 +1,11 @@
 """A strip pulled apart through a cohesive crack across it (XFEM, history, Newton).
 
 The strip [0, 1] × [0, L] is cut by a straight crack across it at x = 0.51, on a mesh that
-ignores it (mode I: the opening is uniform). The left end is held, the right end pulled (u_x = δ), the bulk is linear elastic
-and stiff enough that the response is stable in displacement control. After full separation
-the work of the end force must be G_c L (paper eq. 14 integrates to G_c); the force follows
-the law's curve on loading and its secant on unloading and reloading, which create no energy.
+ignores it (mode I: the opening is uniform). The left end is held, the right end pulled
+(u_x = δ); the bulk is linear elastic and stiff enough that the response is stable in
+displacement control. After full separation the work of the end force must be G_c L (paper
+eq. 14 integrates to G_c); the force follows the law's curve on loading and its secant on
+unloading and reloading, which create no energy.
 """
 
 import dolfinx_xfem  # noqa: F401
