@@ -103,24 +103,43 @@ def solve(a, L, bcs, space):
     return w
 
 
+class PlateProblem:
+    """The XFEM plate: P2 enriched displacement, bulk and load forms, all conditions."""
+
+    def __init__(self, mesh, crack, space=None):
+        self.space = space or create_enriched_functionspace(
+            mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
+        self.enrichment = Enrichment(self.space, compute_cut(mesh, crack))
+        W = self.space.space
+        (u,), _ = self.space.split(ufl.TrialFunction(W))
+        (v,), _ = self.space.split(ufl.TestFunction(W))
+        bcs, self.ds_top = boundary_conditions(mesh, W.sub(0))
+        self.traction = fem.Constant(mesh, np.array([0.0, 1.0]))
+        self.a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, self.enrichment)
+        self.L = xfem_form(ufl.dot(self.traction, v) * self.ds_top, self.enrichment)
+        self.bcs = bcs + self.enrichment.bcs
+
+    def solve(self):
+        return solve(self.a, self.L, self.bcs, self.space.space)
+
+    def energy(self, w):
+        """½ ∫ t·u over the loaded top (rank-local)."""
+        (uh,), _ = self.space.split(w)
+        return 0.5 * fem.assemble_scalar(fem.form(ufl.dot(self.traction, uh) * self.ds_top))
+
+
+def edge_crack():
+    direction = (TIP - MOUTH) / np.linalg.norm(TIP - MOUTH)
+    return Crack([MOUTH - 0.1 * direction, TIP])
+
+
 def xfem_solution(n: int):
     mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, n, n)
-    direction = (TIP - MOUTH) / np.linalg.norm(TIP - MOUTH)
-    cut = compute_cut(mesh, Crack([MOUTH - 0.1 * direction, TIP]))
-    assert np.allclose(cut.cracks[0].points[-1], TIP, atol=1e-12)  # the tip is on an edge
-    space = create_enriched_functionspace(
-        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
-    enrichment = Enrichment(space, cut)
-    W = space.space
-    (u,), _ = space.split(ufl.TrialFunction(W))
-    (v,), _ = space.split(ufl.TestFunction(W))
-    bcs, ds_top = boundary_conditions(mesh, W.sub(0))
-    traction = fem.Constant(mesh, np.array([0.0, 1.0]))
-    a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
-    L = xfem_form(ufl.dot(traction, v) * ds_top, enrichment)
-    w = solve(a, L, bcs + enrichment.bcs, W)
-    (uh,), _ = space.split(w)
-    energy = 0.5 * fem.assemble_scalar(fem.form(ufl.dot(traction, uh) * ds_top))
+    plate = PlateProblem(mesh, edge_crack())
+    assert np.allclose(plate.enrichment.cut.cracks[0].points[-1], TIP, atol=1e-12)  # on an edge
+    W = plate.space.space
+    w = plate.solve()
+    energy = plate.energy(w)
     jump_space, jump_map = collapse(W.sub(1))
     jump = fem.Function(jump_space)
     jump.x.array[:] = w.x.array[jump_map]

@@ -1,9 +1,8 @@
 """Growing a crack between solves: the old field is kept exactly, and the result is the same as
 a fresh set-up with the final crack."""
 
-from dolfinx_xfem.xfem import Crack, compute_cut
+from dolfinx_xfem.xfem import Crack
 from dolfinx_xfem.xfem import forms as xfem_forms
-from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form as xfem_form
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
@@ -13,7 +12,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
-from test_xfem_conforming import MOUTH, boundary_conditions, sigma, solve
+from test_xfem_conforming import MOUTH, PlateProblem, solve
 
 N = 16
 FIRST_TIP = np.array([0.375, 0.5125])
@@ -28,15 +27,8 @@ def setup():
 
 
 def forms(mesh, space, crack):
-    enrichment = Enrichment(space, compute_cut(mesh, crack))
-    W = space.space
-    (u,), _ = space.split(ufl.TrialFunction(W))
-    (v,), _ = space.split(ufl.TestFunction(W))
-    bcs, ds_top = boundary_conditions(mesh, W.sub(0))
-    traction = fem.Constant(mesh, np.array([0.0, 1.0]))
-    a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
-    L = xfem_form(ufl.dot(traction, v) * ds_top, enrichment)
-    return enrichment, a, L, bcs + enrichment.bcs
+    plate = PlateProblem(mesh, crack, space)
+    return plate.enrichment, plate.a, plate.L, plate.bcs
 
 
 def field_norms(space, enrichment, w):

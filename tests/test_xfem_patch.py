@@ -67,28 +67,7 @@ def test_patch_test_reproduces_affine_fields_with_a_jump(degree, angle):
     exact[std_map] = exact_std.ravel()
     exact[enr_map] = exact_enr.ravel()
 
-    mesh.topology.create_connectivity(1, 2)
-    boundary = dolfinx.mesh.exterior_facet_indices(mesh.topology)
-    fixed = []
-    for sub in (0, 1):
-        dofs = fem.locate_dofs_topological(W.sub(sub), 1, boundary)
-        fixed.append(dofs)
-    fixed = np.unique(np.concatenate(fixed + [bc.dof_indices()[0] for bc in enrichment.bcs]))
-
-    A = fem.assemble_matrix(a).to_scipy().tocsr()
-    free = np.setdiff1d(np.arange(A.shape[0]), fixed)
-    # Consistency, independent of any solve: the exact field satisfies the discrete equations.
-    residual = np.max(np.abs((A @ exact)[free])) / abs(A).max() / np.max(np.abs(exact))
-    # The solve, with symmetric diagonal scaling (as MUMPS does): the error is round-off
-    # amplified by the scaled condition number, which small cut pieces make large.
-    A_ff = A[free][:, free]
-    d = 1.0 / np.sqrt(np.abs(A_ff.diagonal()))
-    scaled = scipy.sparse.diags(d) @ A_ff @ scipy.sparse.diags(d)
-    rhs = -A[free][:, fixed] @ exact[fixed]
-    solution = exact.copy()
-    solution[free] = d * scipy.sparse.linalg.spsolve(scaled.tocsc(), d * rhs)
-    error = np.max(np.abs(solution - exact)) / np.max(np.abs(exact))
-    condition = np.linalg.cond(scaled.toarray())
+    error, residual, condition = solve_with_exact_boundary(a, W, enrichment, exact)
     print(f"P{degree}, angle {angle}: {len(enrichment.xfem_cells)} XFEM cells, "
           f"{active.sum()} enriched nodes, relative residual {residual:.1e}, relative error "
           f"{error:.1e}, scaled condition number {condition:.1e}")

@@ -3,37 +3,24 @@
 # The dolfinx wheel needs its MPI loaded (by dolfinx_xfem) before any other FEniCS import.
 import dolfinx_xfem  # noqa: F401
 from dolfinx_xfem._dolfinx import collapse
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 import json
 
-import basix.ufl
 import dolfinx
 import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
-from test_xfem_conforming import MOUTH, TIP, boundary_conditions, sigma, solve
+from test_xfem_conforming import MOUTH, PlateProblem, edge_crack
 
 comm = MPI.COMM_WORLD
 mesh = dolfinx.mesh.create_unit_square(comm, 16, 16)
-direction = (TIP - MOUTH) / np.linalg.norm(TIP - MOUTH)
-cut = compute_cut(mesh, Crack([MOUTH - 0.1 * direction, TIP]))
-space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
-enrichment = Enrichment(space, cut)
-W = space.space
-(u,), _ = space.split(ufl.TrialFunction(W))
-(v,), _ = space.split(ufl.TestFunction(W))
-bcs, ds_top = boundary_conditions(mesh, W.sub(0))
-traction = fem.Constant(mesh, np.array([0.0, 1.0]))
-a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
-L = xfem_form(ufl.dot(traction, v) * ds_top, enrichment)
-w = solve(a, L, bcs + enrichment.bcs, W)
+plate = PlateProblem(mesh, edge_crack())
+space, enrichment, W = plate.space, plate.enrichment, plate.space.space
+w = plate.solve()
 (uh,), _ = space.split(w)
-energy = comm.allreduce(0.5 * fem.assemble_scalar(fem.form(ufl.dot(traction, uh) * ds_top)))
+energy = comm.allreduce(plate.energy(w))
 norms = [comm.allreduce(fem.assemble_scalar(xfem_form(q * ufl.dx, enrichment)))
          for q in (ufl.dot(uh, uh), ufl.inner(ufl.grad(uh), ufl.grad(uh)))]
 jump_space, jump_map = collapse(W.sub(1))
