@@ -38,29 +38,22 @@ The measured wall times depend on the machine and its load; compare rows of one 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import pathlib
 import resource
-import shutil
-import subprocess
 import sys
 import tempfile
 import time
+
+import _harness  # benchmarks/_harness.py: this script's folder is on sys.path
 
 RESULT_TAG = "BENCH_BEAD_RESULT "
 """Prefix of the JSON line a ``--single`` run prints (rank 0), so the parent can find it."""
 
 DEFAULT_SIZES = (0.04, 0.02, 0.01)
 
-_MPI_SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS")
-_MPI_RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "MPI_LOCALRANKID")
-
 
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0],
-        epilog="See the module docstring (top of this file) for what is timed and how.")
+    parser = _harness.argument_parser(__doc__)
     parser.add_argument("--sizes", type=float, nargs="+", default=list(DEFAULT_SIZES),
                         metavar="H", help="shell element sizes geometry.surface_size [mm] "
                         f"(default: {' '.join(map(str, DEFAULT_SIZES))})")
@@ -96,21 +89,6 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 # -- one mesh size, in this process ------------------------------------------------------------
-class _Stopwatch:
-    """Wraps a function and adds the wall time spent inside it to ``total`` (and counts calls)."""
-
-    def __init__(self, function):
-        self.function, self.total, self.calls = function, 0.0, 0
-
-    def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return self.function(*args, **kwargs)
-        finally:
-            self.total += time.perf_counter() - start
-            self.calls += 1
-
-
 def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
     """Set up and run the bead at one mesh size; return the row (on rank 0, else None)."""
     from dolfinx_xfem._dolfinx import import_dolfinx
@@ -127,8 +105,8 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
     comm = MPI.COMM_WORLD
     # Transparent timers: bead.create_bead_problem calls bead.create_bead_mesh, and every form
     # and expression dolfinx compiles goes through dolfinx.jit.ffcx_jit.
-    mesh_timer = _Stopwatch(bead.create_bead_mesh)
-    jit_timer = _Stopwatch(jit.ffcx_jit)
+    mesh_timer = _harness.Stopwatch(bead.create_bead_mesh)
+    jit_timer = _harness.Stopwatch(jit.ffcx_jit)
     bead.create_bead_mesh, jit.ffcx_jit = mesh_timer, jit_timer
 
     with tempfile.TemporaryDirectory(prefix="bench_bead_") as scratch:
@@ -202,65 +180,15 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
     }
 
 
-def main_single(args: argparse.Namespace) -> int:
-    row = run_single(args.single, args)
-    if row is not None:
-        print(RESULT_TAG + json.dumps(row), flush=True)
-    return 0
-
-
 # -- the parent: one fresh process (group) per size, then the table ------------------------------
-def _mpi_job_size_and_rank() -> tuple[int, int]:
-    """Size and rank of the MPI job this process was launched in, from the launcher's variables
-    (without initialising MPI here); (1, 0) outside mpiexec."""
-    size = next((int(os.environ[v]) for v in _MPI_SIZE_VARIABLES if v in os.environ), 1)
-    rank = next((int(os.environ[v]) for v in _MPI_RANK_VARIABLES if v in os.environ), 0)
-    return size, rank
-
-
-def _child_environment(cache_dir: str | None) -> dict[str, str]:
-    """The environment of a run: without the enclosing MPI job's variables (so the child's own
-    mpiexec starts a new job), single-threaded BLAS unless set, and the chosen JIT cache."""
-    prefixes = ("PMI_", "PMIX_", "HYDRA_", "HYDI_", "MPIR_", "OMPI_", "MPI_LOCAL")
-    env = {k: v for k, v in os.environ.items() if not k.startswith(prefixes)}
-    env.setdefault("OMP_NUM_THREADS", "1")
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    if cache_dir is not None:
-        env["XDG_CACHE_HOME"] = cache_dir
-    return env
-
-
-def _find_mpiexec(explicit: str | None) -> str:
-    if explicit:
-        return explicit
-    beside = pathlib.Path(sys.executable).parent / "mpiexec"
-    if beside.exists():
-        return str(beside)
-    found = shutil.which("mpiexec")
-    if found is None:
-        raise SystemExit("bench_bead.py: no mpiexec next to sys.executable or on PATH; "
-                         "give one with --mpiexec")
-    return found
-
-
 def run_size(surface_size: float, args: argparse.Namespace, ranks: int, mpiexec: str) -> dict:
     """Run ``--single surface_size`` in a fresh ``mpiexec -n ranks`` job and return its row."""
     command = [mpiexec, "-n", str(ranks), sys.executable, str(pathlib.Path(__file__).resolve()),
                "--single", repr(surface_size), "--interior-size", repr(args.interior_size),
                "--end-time", repr(args.end_time), "--ramp-time", repr(args.ramp_time)]
-    with tempfile.TemporaryDirectory(prefix="bench_bead_jit_") as cache:
-        env = _child_environment(cache if args.jit_cache == "private" else None)
-        start = time.perf_counter()
-        done = subprocess.run(command, env=env, capture_output=True, text=True, check=False)
-        elapsed = time.perf_counter() - start
-    rows = [json.loads(line[len(RESULT_TAG):]) for line in done.stdout.splitlines()
-            if line.startswith(RESULT_TAG)]
-    if done.returncode != 0 or len(rows) != 1:
-        tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-25:])
-        raise RuntimeError(f"surface size {surface_size} mm failed (exit code "
-                           f"{done.returncode}):\n{tail}")
-    rows[0]["process_wall_s"] = elapsed
-    return rows[0]
+    return _harness.run_child(command, tag=RESULT_TAG, label=f"surface size {surface_size} mm",
+                              private_cache=args.jit_cache == "private",
+                              cache_prefix="bench_bead_jit_")
 
 
 COLUMNS = [
@@ -285,51 +213,23 @@ COLUMNS = [
 
 def format_table(rows: list[dict]) -> str:
     """The table; ratios are against the coarsest row (largest surface size)."""
-    baseline = max(rows, key=lambda r: r["surface_size"])
-    cells = [[header for header, _, _ in COLUMNS]]
-    for row in rows:
-        cells.append([fmt.format(key(row, baseline) if callable(key) else row[key])
-                      for _, key, fmt in COLUMNS])
-    widths = [max(len(line[i]) for line in cells) for i in range(len(COLUMNS))]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-def _source_version() -> str:
-    """The git commit of this checkout ("+dirty" with uncommitted changes), if there is one."""
-    root = pathlib.Path(__file__).resolve().parent.parent
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, check=True,
-                                capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, check=True, capture_output=True, text=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty.strip() else "")
+    return _harness.format_table(rows, COLUMNS, max(rows, key=lambda r: r["surface_size"]))
 
 
 def main_parent(args: argparse.Namespace) -> int:
-    job_size, job_rank = _mpi_job_size_and_rank()
+    job_size, job_rank = _harness.mpi_job_size_and_rank()
     if job_rank != 0:
         return 0  # under mpiexec, rank 0 alone drives the runs (each with job_size ranks)
     ranks = args.np if args.np is not None else job_size
-    mpiexec = _find_mpiexec(args.mpiexec)
+    mpiexec = _harness.find_mpiexec(args.mpiexec, "bench_bead.py")
     sizes = sorted(set(args.sizes), reverse=True)
     print(f"bead benchmark: surface sizes {' '.join(f'{h:g}' for h in sizes)} mm, interior "
           f"size {args.interior_size:g} mm, {args.end_time:g} s simulated (ramp "
           f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}, "
-          f"source {_source_version()}", flush=True)
-    start = time.perf_counter()
-    rows, failures = [], []
-    for h in sizes:
-        print(f"  running surface size {h:g} mm ...", file=sys.stderr, flush=True)
-        try:
-            rows.append(run_size(h, args, ranks, mpiexec))
-        except RuntimeError as err:
-            failures.append(str(err))
-            print(err, file=sys.stderr, flush=True)
-    total = time.perf_counter() - start
+          f"source {_harness.source_version()}", flush=True)
+    rows, failures, total = _harness.run_sizes(
+        sizes, lambda h: run_size(h, args, ranks, mpiexec),
+        lambda h: f"  running surface size {h:g} mm ...")
     if rows:
         jit_in_loop = max(r["jit_in_loop_s"] for r in rows)
         print(f"\n{format_table(rows)}\n\n"
@@ -338,17 +238,11 @@ def main_parent(args: argparse.Namespace) -> int:
               "times max over ranks; JIT inside the time loops: "
               f"{jit_in_loop:.2f} s.\nRSS = peak ru_maxrss, max over ranks. x ... = ratio to "
               f"the coarsest row (h = {max(r['surface_size'] for r in rows):g} mm).")
-    print(f"total benchmark wall time: {total:.1f} s", flush=True)
-    if args.json:
-        pathlib.Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
-    return 1 if failures else 0
+    return _harness.finish(rows, failures, total, args.json)
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    if args.single is not None:
-        return main_single(args)
-    return main_parent(args)
+    return _harness.main(argv, parse_args, run_single, main_parent, RESULT_TAG)
 
 
 if __name__ == "__main__":

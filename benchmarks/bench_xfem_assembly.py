@@ -65,15 +65,12 @@ about 3.5 minutes).
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import pathlib
 import resource
-import shutil
-import subprocess
 import sys
-import tempfile
 import time
+
+import _harness  # benchmarks/_harness.py: this script's folder is on sys.path
 
 RESULT_TAG = "BENCH_XFEM_ASSEMBLY_RESULT "
 """Prefix of the JSON line a ``--single`` run prints (rank 0), so the parent can find it."""
@@ -95,9 +92,7 @@ def _format_size(n: float) -> str:
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0],
-        epilog="See the module docstring (top of this file) for what is timed and how.")
+    parser = _harness.argument_parser(__doc__)
     parser.add_argument("--sizes", type=float, nargs="+", default=list(DEFAULT_SIZES),
                         metavar="N", help="approximate numbers of triangles, e.g. 1e4 1e5 "
                         f"(default: {' '.join(_format_size(n) for n in DEFAULT_SIZES)})")
@@ -134,21 +129,6 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 # -- one mesh size, in this process ------------------------------------------------------------
-class _Stopwatch:
-    """Wraps a function and adds the wall time spent inside it to ``total`` (and counts calls)."""
-
-    def __init__(self, function):
-        self.function, self.total, self.calls = function, 0.0, 0
-
-    def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return self.function(*args, **kwargs)
-        finally:
-            self.total += time.perf_counter() - start
-            self.calls += 1
-
-
 def _residual(form_kind: str, u, v, dx):
     """∫ P(u) : ∇v of the chosen material (plane strain), P the first Piola-Kirchhoff stress."""
     import ufl
@@ -197,8 +177,8 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     comm = MPI.COMM_WORLD
     # Transparent timers: every form dolfinx compiles goes through dolfinx.jit.ffcx_jit, every
     # cut-cell wrapper through forms.build_cell_wrapper (a numba cfunc, compiled on creation).
-    jit_timer = _Stopwatch(dolfinx.jit.ffcx_jit)
-    wrapper_timer = _Stopwatch(xfem_forms.build_cell_wrapper)
+    jit_timer = _harness.Stopwatch(dolfinx.jit.ffcx_jit)
+    wrapper_timer = _harness.Stopwatch(xfem_forms.build_cell_wrapper)
     dolfinx.jit.ffcx_jit, xfem_forms.build_cell_wrapper = jit_timer, wrapper_timer
     xfem_form = xfem_forms.form
     times: dict[str, float] = {}
@@ -372,63 +352,18 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     return row if comm.rank == 0 else None
 
 
-def main_single(args: argparse.Namespace) -> int:
-    row = run_single(args.single, args)
-    if row is not None:
-        print(RESULT_TAG + json.dumps(row), flush=True)
-    return 0
-
-
 # -- the parent: one fresh process per size, then the tables ------------------------------------
-def _child_environment(cache_dir: str | None) -> dict[str, str]:
-    """The environment of a run: without an enclosing MPI job's variables, single-threaded BLAS
-    unless set, and the chosen JIT caches (FFCx under XDG_CACHE_HOME, numba's own)."""
-    prefixes = ("PMI_", "PMIX_", "HYDRA_", "HYDI_", "MPIR_", "OMPI_", "MPI_LOCAL")
-    env = {k: v for k, v in os.environ.items() if not k.startswith(prefixes)}
-    env.setdefault("OMP_NUM_THREADS", "1")
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    if cache_dir is not None:
-        env["XDG_CACHE_HOME"] = cache_dir
-        env["NUMBA_CACHE_DIR"] = str(pathlib.Path(cache_dir) / "numba")
-    return env
-
-
-def _find_mpiexec(explicit: str | None) -> str:
-    if explicit:
-        return explicit
-    beside = pathlib.Path(sys.executable).parent / "mpiexec"
-    if beside.exists():
-        return str(beside)
-    found = shutil.which("mpiexec")
-    if found is None:
-        raise SystemExit("bench_xfem_assembly.py: no mpiexec next to sys.executable or on PATH; "
-                         "give one with --mpiexec")
-    return found
-
-
 def run_size(size: float, args: argparse.Namespace) -> dict:
     """Run ``--single size`` in a fresh process (or mpiexec job) and return its row."""
     command = [sys.executable, str(pathlib.Path(__file__).resolve()), "--single", repr(size),
                "--form", args.form, "--quadrature-degree", str(args.quadrature_degree),
                "--repeats", str(args.repeats)]
     if args.np > 1:
-        command = [_find_mpiexec(args.mpiexec), "-n", str(args.np), *command]
-    with tempfile.TemporaryDirectory(prefix="bench_xfem_jit_") as cache:
-        env = _child_environment(cache if args.jit_cache == "private" else None)
-        start = time.perf_counter()
-        try:
-            done = subprocess.run(command, env=env, capture_output=True, text=True,
-                                  check=False, timeout=args.timeout)
-        except subprocess.TimeoutExpired as err:
-            raise RuntimeError(f"size {size:g} timed out after {args.timeout:g} s") from err
-        elapsed = time.perf_counter() - start
-    rows = [json.loads(line[len(RESULT_TAG):]) for line in done.stdout.splitlines()
-            if line.startswith(RESULT_TAG)]
-    if done.returncode != 0 or len(rows) != 1:
-        tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-25:])
-        raise RuntimeError(f"size {size:g} failed (exit code {done.returncode}):\n{tail}")
-    rows[0]["process_wall_s"] = elapsed
-    return rows[0]
+        command = [_harness.find_mpiexec(args.mpiexec, "bench_xfem_assembly.py"), "-n",
+                   str(args.np), *command]
+    return _harness.run_child(command, tag=RESULT_TAG, label=f"size {size:g}",
+                              private_cache=args.jit_cache == "private",
+                              cache_prefix="bench_xfem_jit_", numba=True, timeout=args.timeout)
 
 
 ASSEMBLY_COLUMNS = [
@@ -470,28 +405,7 @@ GROWTH_COLUMNS = [
 
 def format_table(rows: list[dict], columns) -> str:
     """A table of the rows; ratio columns are against the smallest row."""
-    baseline = min(rows, key=lambda r: r["cells"])
-    cells = [[header for header, _, _ in columns]]
-    for row in rows:
-        cells.append([fmt.format(key(row, baseline) if callable(key) else row[key])
-                      for _, key, fmt in columns])
-    widths = [max(len(line[i]) for line in cells) for i in range(len(columns))]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-def _source_version() -> str:
-    """The git commit of this checkout ("+dirty" with uncommitted changes), if there is one."""
-    root = pathlib.Path(__file__).resolve().parent.parent
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, check=True,
-                                capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, check=True, capture_output=True, text=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty.strip() else "")
+    return _harness.format_table(rows, columns, min(rows, key=lambda r: r["cells"]))
 
 
 def main_parent(args: argparse.Namespace) -> int:
@@ -499,19 +413,10 @@ def main_parent(args: argparse.Namespace) -> int:
     print(f"XFEM assembly benchmark: sizes {' '.join(_format_size(n) for n in sizes)} cells, "
           f"{args.form} Jacobian, P2 vector u enriched, quadrature degree "
           f"{args.quadrature_degree}, best of {args.repeats} after a warm-up, {args.np} MPI "
-          f"rank(s), JIT cache {args.jit_cache}, checkout {_source_version()}", flush=True)
-    start = time.perf_counter()
-    rows, failures = [], []
-    for size in sizes:
-        print(f"  running {_format_size(size)} cells ...", file=sys.stderr, flush=True)
-        try:
-            rows.append(run_size(size, args))
-            print(f"  ... done in {rows[-1]['process_wall_s']:.1f} s", file=sys.stderr,
-                  flush=True)
-        except RuntimeError as err:
-            failures.append(str(err))
-            print(err, file=sys.stderr, flush=True)
-    total = time.perf_counter() - start
+          f"rank(s), JIT cache {args.jit_cache}, checkout {_harness.source_version()}", flush=True)
+    rows, failures, total = _harness.run_sizes(
+        sizes, lambda size: run_size(size, args),
+        lambda size: f"  running {_format_size(size)} cells ...", report_done=True)
     if rows:
         print(f"library: {rows[0]['library']}")
         print(f"\nJacobian assembly (assemble_matrix + A.assemble into a pre-allocated matrix)"
@@ -541,17 +446,11 @@ def main_parent(args: argparse.Namespace) -> int:
                   f"{r['ffcx_jit_total_s']:.2f} s in all, rebuild totals "
                   f"{' '.join(f'{t:.3f}' for t in r['rebuild_all_s'])} s, assembly after "
                   f"growth (with bcs) {r['assemble_after_growth_s']:.3f} s")
-    print(f"total benchmark wall time: {total:.1f} s", flush=True)
-    if args.json:
-        pathlib.Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
-    return 1 if failures else 0
+    return _harness.finish(rows, failures, total, args.json)
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    if args.single is not None:
-        return main_single(args)
-    return main_parent(args)
+    return _harness.main(argv, parse_args, run_single, main_parent, RESULT_TAG)
 
 
 if __name__ == "__main__":
