@@ -1,5 +1,12 @@
-"""Physics of the swelling gel written in UFL: constitutive laws and weak forms."""
+"""Physics of the swelling gel written in UFL: bulk laws, the cohesive law, crack-channel flow."""
 
+from dolfinx_xfem.physics.cohesive import CohesiveLaw
+from dolfinx_xfem.physics.crack_flow import (
+    channel_conductivity,
+    channel_flux,
+    channel_residual,
+    tangential_derivative,
+)
 from dolfinx_xfem.physics.hydrogel import (
     darcy_permeability,
     deformation_gradient,
@@ -12,6 +19,10 @@ from dolfinx_xfem.physics.hydrogel import (
 )
 
 __all__ = [
+    "CohesiveLaw",
+    "channel_conductivity",
+    "channel_flux",
+    "channel_residual",
     "darcy_permeability",
     "deformation_gradient",
     "effective_stress",
@@ -19,5 +30,6 @@ __all__ = [
     "fixed_charge_density",
     "osmotic_pressure",
     "swelling_residual",
+    "tangential_derivative",
     "total_stress",
 ]

@@ -1,0 +1,99 @@
+"""Steady flow along a crack of fixed opening in an impermeable matrix: the cubic law.
+
+A crack across the unit square (mouths on the bottom and top) with a uniform opening w; the
+crack chemical potential μ_d is held at μ₁ and μ₂ on the boundary facets that hold the mouths.
+In steady state q_d = −(w³/12 μ_visc) ∂μ_d/∂s is uniform and μ_d linear along the crack, which
+the P1 crack field represents exactly: the discharge must match (w³/12μ)(μ₁ − μ₂)/L.
+"""
+
+import dolfinx_xfem  # noqa: F401
+from dolfinx_xfem import xfem
+from dolfinx_xfem._dolfinx import collapse
+from dolfinx_xfem.physics.crack_flow import channel_flux, channel_residual
+
+import basix.ufl
+import dolfinx
+import numpy as np
+import pytest
+import scipy.sparse.linalg
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+VISCOSITY = 1e-9  # MPa·s
+
+
+def chord(point, direction):
+    """Parameters (s0, s1) where the line point + s·direction is inside [0, 1]²."""
+    lo, hi = -np.inf, np.inf
+    for k in range(2):
+        if abs(direction[k]) > 1e-15:
+            s0, s1 = sorted(((0 - point[k]) / direction[k], (1 - point[k]) / direction[k]))
+            lo, hi = max(lo, s0), min(hi, s1)
+    return lo, hi
+OPENING = 2e-3  # mm
+
+
+@pytest.mark.parametrize("angle", [1.3, 1.9])
+def test_steady_channel_flow_is_the_cubic_law(angle):
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 9, 9)
+    t = np.array([np.cos(angle), np.sin(angle)])
+    centre = np.array([0.47, 0.52])
+    cut = xfem.compute_cut(mesh, xfem.Crack([centre - 2 * t, centre + 2 * t]))
+    space = xfem.create_enriched_functionspace(
+        mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,)),
+               basix.ufl.element("P", "triangle", 1)], crack_fields=[1])
+    enrichment = xfem.Enrichment(space, cut)
+    W = space.space
+    w = fem.Function(W)
+    (_, mu_d), _ = space.split(w)
+    (_, eta), _ = space.split(ufl.TestFunction(W))
+    n = ufl.FacetNormal(mesh)
+    opening = fem.Constant(mesh, OPENING)
+    dt = fem.Constant(mesh, 1.0)
+    # Steady state: the opening does not change, so only the channel flow remains.
+    residual = channel_residual(opening, opening, mu_d, eta, n, dt, VISCOSITY, ufl.ds)
+    J = xfem.form(None, enrichment, interface=ufl.derivative(residual, w))
+    A = fem.assemble_matrix(J).to_scipy().tocsr()
+
+    # The crack's ends on the boundary, and the exact linear field along it.
+    s = np.array(chord(centre, t))
+    length = s[1] - s[0]
+    mu1, mu2 = -0.3, 0.1
+    V, mu_map = collapse(W.sub(1))
+    x = V.tabulate_dof_coordinates()[:, :2]
+    exact = mu1 + (mu2 - mu1) * (((x - centre) @ t) - s[0]) / length
+    # Dirichlet values on the nodes of the boundary facets that hold the two mouths.
+    mouths = centre + s[:, None] * t
+    mesh.topology.create_connectivity(1, 2)
+    facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    f2v = mesh.topology.connectivity(1, 0)
+    held = []
+    for mouth in mouths:
+        for f in facets:
+            a, b = mesh.geometry.x[f2v.links(f), :2]
+            e = b - a
+            r = np.clip((mouth - a) @ e / (e @ e), 0, 1)
+            if np.linalg.norm(a + r * e - mouth) < 1e-12:
+                held.extend(fem.locate_dofs_topological(W.sub(1), 1, np.array([f], np.int32)))
+    held = np.unique(held)
+    assert len(held) >= 4
+    inactive = np.unique(np.concatenate([bc.dof_indices()[0] for bc in enrichment.bcs]))
+    free = np.setdiff1d(np.setdiff1d(mu_map, inactive), held)
+    values = np.zeros(A.shape[0])
+    lookup = {int(d): i for i, d in enumerate(mu_map)}
+    values[held] = exact[[lookup[int(d)] for d in held]]
+    values[free] = scipy.sparse.linalg.spsolve(A[free][:, free].tocsc(),
+                                               -A[free][:, held] @ values[held])
+    w.x.array[:] = values
+    # Discharge along the crack, averaged over its length: ∫ q_d ds / L.
+    discharge = fem.assemble_scalar(xfem.form(
+        None, enrichment, interface=channel_flux(opening, mu_d, n, VISCOSITY) * ufl.ds)) / length
+    cubic_law = -(OPENING**3 / (12 * VISCOSITY)) * (mu2 - mu1) / length
+    print(f"angle {angle}: discharge {discharge:.12e}, cubic law {cubic_law:.12e}, "
+          f"rel. error {discharge / cubic_law - 1:.1e}")
+    assert discharge == pytest.approx(cubic_law, rel=1e-6)
+    mu_values = values[mu_map]
+    crack_nodes = np.setdiff1d(np.arange(len(x)), [lookup[int(d)] for d in inactive
+                                                   if int(d) in lookup])
+    np.testing.assert_allclose(mu_values[crack_nodes], exact[crack_nodes], atol=1e-10)
