@@ -175,7 +175,7 @@ class SwellingProblem:
             self.residual, self.w, bcs=self.bcs, J=self.jacobian,
             petsc_options_prefix=petsc_options_prefix, petsc_options=options)
         self.snes = self.problem.solver
-        self.snes.setConvergenceHistory()
+        self.snes.setConvergenceHistory(reset=True)  # one history per solve
 
         self._fluid_fraction = self.expression_at_quadrature_points(
             ufl.det(self.deformation_gradient) - mf["solid_fraction"], quadrature_degree)

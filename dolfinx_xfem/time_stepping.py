@@ -158,8 +158,9 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                                 attempts)
             attempts = 0
             records.append(record)
-            logger.info("step %d: t = %.6g s, dt = %.3g s, %d Newton its, %s", record.index, t,
-                        dt_try, result.iterations, result.reason)
+            final = result.residual_history[-1] if len(result.residual_history) else np.nan
+            logger.info("step %d: t = %.6g s, dt = %.3g s, %d Newton its, |F| = %.2e, %s",
+                        record.index, t, dt_try, result.iterations, final, result.reason)
             for observe in observers:
                 observe(record)
             bar.update(dt_try)

@@ -43,7 +43,7 @@ def test_cli_writes_fields_history_and_pictures(cli_run):
     for name in ("displacement.bp", "chemical_potential.bp", "stress.bp"):
         assert (out / name / "md.idx").exists(), name
     assert "step 0: t = 0.05 s" in result.stderr  # each step is logged with t, dt, its, reason
-    assert "Newton its, CONVERGED" in result.stderr
+    assert "Newton its, |F| = " in result.stderr and "CONVERGED" in result.stderr
 
 
 def test_history_records_swelling(cli_run):
