@@ -19,18 +19,9 @@ import scipy.sparse.linalg
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
+from unit_square import chord
 
 VISCOSITY = 1e-9  # MPa·s
-
-
-def chord(point, direction):
-    """Parameters (s0, s1) where the line point + s·direction is inside [0, 1]²."""
-    lo, hi = -np.inf, np.inf
-    for k in range(2):
-        if abs(direction[k]) > 1e-15:
-            s0, s1 = sorted(((0 - point[k]) / direction[k], (1 - point[k]) / direction[k]))
-            lo, hi = max(lo, s0), min(hi, s1)
-    return lo, hi
 OPENING = 2e-3  # mm
 
 

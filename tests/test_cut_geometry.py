@@ -16,6 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mpi4py import MPI
+from unit_square import length_in_square
 
 N = 8
 # More fuzzing, e.g. before a release: DOLFINX_XFEM_FUZZ_EXAMPLES=2000 (random, not derandomized).
@@ -76,18 +77,6 @@ def clip(polygon, point, normal):
         if dp * dq < 0:
             out.append(p + dp / (dp - dq) * (q - p))
     return np.array(out).reshape(-1, 2)
-
-
-def length_in_square(point, direction, lo=-np.inf, hi=np.inf):
-    """Length of point + s·direction (unit), lo < s < hi, inside [0, 1]² (slab method)."""
-    for k in range(2):
-        if abs(direction[k]) < 1e-300:
-            if not 0 <= point[k] <= 1:
-                return 0.0
-            continue
-        s0, s1 = sorted(((0 - point[k]) / direction[k], (1 - point[k]) / direction[k]))
-        lo, hi = max(lo, s0), min(hi, s1)
-    return max(0.0, hi - lo)
 
 
 def shoelace(polygon):

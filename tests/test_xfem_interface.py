@@ -14,6 +14,7 @@ import scipy.sparse.linalg
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
+from unit_square import chord
 
 
 def setup(degree, angle, n=9, centre=(0.48, 0.53)):
@@ -24,17 +25,6 @@ def setup(degree, angle, n=9, centre=(0.48, 0.53)):
     element = basix.ufl.element("P", "triangle", degree, shape=(2,))
     space = create_enriched_functionspace(mesh, [element])
     return mesh, space, Enrichment(space, cut), centre, t
-
-
-def chord(point, direction):
-    """Parameters (s0, s1) where the line point + s·direction is inside [0, 1]²."""
-    lo, hi = -np.inf, np.inf
-    for k in range(2):
-        if abs(direction[k]) < 1e-15:
-            continue
-        s0, s1 = sorted(((0 - point[k]) / direction[k], (1 - point[k]) / direction[k]))
-        lo, hi = max(lo, s0), min(hi, s1)
-    return lo, hi
 
 
 @pytest.mark.parametrize("degree", [1, 2])
