@@ -54,19 +54,8 @@ def test_steady_channel_flow_is_the_cubic_law(angle):
     V, mu_map = collapse(W.sub(1))
     x = V.tabulate_dof_coordinates()[:, :2]
     exact = mu1 + (mu2 - mu1) * (((x - centre) @ t) - s[0]) / length
-    # Dirichlet values on the nodes of the boundary facets that hold the two mouths.
-    mouths = centre + s[:, None] * t
-    mesh.topology.create_connectivity(1, 2)
-    facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
-    f2v = mesh.topology.connectivity(1, 0)
-    held = []
-    for mouth in mouths:
-        for f in facets:
-            a, b = mesh.geometry.x[f2v.links(f), :2]
-            e = b - a
-            r = np.clip((mouth - a) @ e / (e @ e), 0, 1)
-            if np.linalg.norm(a + r * e - mouth) < 1e-12:
-                held.extend(fem.locate_dofs_topological(W.sub(1), 1, np.array([f], np.int32)))
+    # The crack is open to the outside at its mouths: μ_d is held on the mouths' facets.
+    held = enrichment.mouth_dofs(1)
     held = np.unique(held)
     assert len(held) >= 4
     inactive = np.unique(np.concatenate([bc.dof_indices()[0] for bc in enrichment.bcs]))

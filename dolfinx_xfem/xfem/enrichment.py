@@ -208,6 +208,37 @@ class Enrichment:
                                                self.active, self._node_side, self._dofmaps,
                                                strict=True)]])
 
+    def mouth_dofs(self, field: int) -> np.ndarray:
+        """Dofs of sub-space ``field`` on the boundary facets where a crack meets the boundary.
+
+        A crack with a mouth on the outer surface is open to the bath there: hold its crack
+        field (μ_d) at the bath value on these dofs (MODEL.md, "Crack laws").
+        """
+        W = self.space.space
+        mesh = W.mesh
+        mesh.topology.create_connectivity(1, 2)
+        mesh.topology.create_connectivity(1, 0)
+        facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+        f2v = mesh.topology.connectivity(1, 0)
+        vertex_x = mesh.geometry.x[:, :2]
+        c2g = mesh.geometry.dofmaps[0]
+        mesh.topology.create_connectivity(2, 0)
+        c2v = mesh.topology.connectivity(2, 0)
+        v2g = np.empty(mesh.topology.index_map(0).size_local
+                       + mesh.topology.index_map(0).num_ghosts, dtype=np.int64)
+        # Affine triangles: a cell's vertices and geometry nodes come in the same order.
+        v2g[c2v.array.reshape(-1, 3)] = c2g[: len(c2v.array) // 3]
+        ends = self.cut.segments.reshape(-1, 2)
+        tol = self.cut.tolerance
+        mouths = []
+        for f in facets:
+            a, b = vertex_x[v2g[f2v.links(f)]]
+            e = b - a
+            s = np.clip((ends - a) @ e / (e @ e), 0.0, 1.0)
+            if np.any(np.linalg.norm(a + s[:, None] * e - ends, axis=1) <= tol):
+                mouths.append(f)
+        return fem.locate_dofs_topological(W.sub(field), 1, np.array(mouths, dtype=np.int32))
+
     @property
     def num_enriched_nodes(self) -> list[int]:
         """Local (owned and ghost) enriched nodes per enriched field."""
