@@ -57,7 +57,7 @@ def test_patch_test_reproduces_affine_fields_with_a_jump(degree, angle):
     eps = exact_strain(t)
     jump = np.array([0.013, -0.021])
     V, std_map = collapse(W.sub(0))
-    Vt, enr_map = collapse(W.sub(1))
+    _, enr_map = collapse(W.sub(1))
     x = V.tabulate_dof_coordinates()[:, :2]
     H = (((x - centre) @ n) >= -cut.tolerance).astype(float)
     exact_std = (x @ eps.T) + H[:, None] * jump  # u^{H(x_i)}(x_i), c⁻ = 0

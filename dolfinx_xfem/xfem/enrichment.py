@@ -24,7 +24,14 @@ import numpy as np
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["Enrichment"]
+__all__ = ["Enrichment", "reference_coordinates"]
+
+
+def reference_coordinates(cell_vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (…, 2) in the reference coordinates of an affine triangle (dolfinx vertex order)."""
+    x0 = cell_vertices[0]
+    J = np.array([cell_vertices[1] - x0, cell_vertices[2] - x0]).T
+    return (points - x0) @ np.linalg.inv(J).T
 
 
 class Enrichment:
@@ -168,10 +175,8 @@ class Enrichment:
                         tri[1, 1] - tri[0, 1]) * (tri[2, 0] - tri[0, 0]):
                     tri = tri[[0, 2, 1]]
                 pieces = [(tri, int(cut.cell_side[cell]))]
-            J = np.array([x[1] - x[0], x[2] - x[0]]).T
-            Jinv = np.linalg.inv(J)
             self.pieces.append(pieces)
-            self.reference_pieces.append([(tri - x[0]) @ Jinv.T for tri, _ in pieces])
+            self.reference_pieces.append([reference_coordinates(x, tri) for tri, _ in pieces])
             self.shifts.append([[np.where(active[dofmap[cell]],
                                           s - H[dofmap[cell]], 0).astype(np.float64)
                                  for active, H, dofmap in zip(self.active, self._node_side,
@@ -199,9 +204,8 @@ class Enrichment:
             r = 0.5 * (p + q) - 0.5 * np.sqrt(3.0) * normal
             tri = np.array([r, p, q])
             x = geometry[cell]
-            Jinv = np.linalg.inv(np.array([x[1] - x[0], x[2] - x[0]]).T)
             self.interface_pieces.append([(tri, -1)])
-            self.interface_reference.append([(tri - x[0]) @ Jinv.T])
+            self.interface_reference.append([reference_coordinates(x, tri)])
             self.interface_shifts.append([[np.where(active[dofmap[cell]],
                                                     0.5 - H[dofmap[cell]], 0.0)
                                            for active, H, dofmap in zip(

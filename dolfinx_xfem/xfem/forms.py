@@ -192,6 +192,8 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
         if h.enrichment is not enrichment:
             raise ValueError(f"history '{h.function.name}' belongs to another crack state; "
                              "use InterfaceHistory.transfer")
+    coef_position = {id(c): k for k, c in enumerate(coefficients)}
+    const_position = {id(c): k for k, c in enumerate(constants)}
     coef_offsets = np.cumsum([0] + [c.function_space.element.space_dimension
                                     for c in coefficients])
     const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in constants])
@@ -220,8 +222,7 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
     def wrapped(f, compiled, address, active, facet, which):
         own = _ordered_coefficients(f, compiled)
         own_offsets = np.cumsum([0] + [c.function_space.element.space_dimension for c in own])
-        coefs = [(layout.table(c.function_space),
-                  int(coef_offsets[next(k for k, d in enumerate(coefficients) if d is c)]),
+        coefs = [(layout.table(c.function_space), int(coef_offsets[coef_position[id(c)]]),
                   int(own_offsets[j])) for j, c in enumerate(own)
                  if j in active and id(c) not in history_of]
         hist = [(int(own_offsets[j]), history_of[id(c)].interpolation,
@@ -231,8 +232,8 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
             raise ValueError("crack histories can only be used in the interface form")
         own_consts = list(f.constants())
         own_const_offsets = np.cumsum([0] + [np.asarray(c.value).size for c in own_consts])
-        consts = [(int(const_offsets[next(k for k, d in enumerate(constants) if d is c)]),
-                   int(own_const_offsets[j]), int(np.asarray(c.value).size))
+        consts = [(int(const_offsets[const_position[id(c)]]), int(own_const_offsets[j]),
+                   int(np.asarray(c.value).size))
                   for j, c in enumerate(own_consts)]
         key = (address, facet, which, layout.record_size,
                tuple(tuple(t.rows.ravel()) for t in arg_tables),
@@ -245,7 +246,7 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
                 int(own_const_offsets[-1]), index_offsets[which], directory_offset, which,
                 layout.record_size, layout.piece_size, MAX_PIECES, layout.element_dims,
                 layout.b_offsets, layout.shift_offsets, facet=facet, histories=hist)
-        actives = [next(k for k, d in enumerate(coefficients) if d is own[j]) for j in active]
+        actives = [coef_position[id(own[j])] for j in active]
         return _WRAPPERS[key], np.array(actives + [len(coefficients) + which], dtype=np.int8)
 
     integrals: dict = {}
@@ -273,7 +274,7 @@ def form(ufl_form: ufl.Form | None, enrichment: Enrichment, *, interface: ufl.Fo
                     entries.append((len(entries), address, np.ascontiguousarray(
                         entities.ravel()), np.array(active, dtype=np.int8)))
                     continue
-                in_xfem = np.isin(entities, enrichment.xfem_cells)
+                in_xfem = enrichment.xfem_cell_marker[entities]
                 # dolfinx numbers a form's integrals 0, 1, … in the order they are given.
                 entries.append((len(entries), address, entities[~in_xfem],
                                 np.array(active, dtype=np.int8)))

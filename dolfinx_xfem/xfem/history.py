@@ -10,7 +10,7 @@ coefficient; on each segment the wrapper kernel gives it the values stored for t
 """
 
 from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.enrichment import Enrichment, reference_coordinates
 
 import basix
 import numpy as np
@@ -99,9 +99,7 @@ class InterfaceHistory:
         points = self.quadrature_points()
         out = np.zeros((len(self.segments), len(self.points), bs))
         for s, cell in enumerate(enrichment.interface_cells):
-            x = geometry[cell]
-            Jinv = np.linalg.inv(np.array([x[1] - x[0], x[2] - x[0]]).T)
-            X = (points[s] - x[0]) @ Jinv.T
+            X = reference_coordinates(geometry[cell], points[s])
             phi = scalar.basix_element.tabulate(0, X)[0, :, :, 0]
             out[s] = phi @ values[V.dofmap.list[cell]]
         return out
