@@ -122,6 +122,9 @@ class SwellingProblem:
         petsc_options_prefix: PETSc prefix of the solver.
     """
 
+    _needs_bath = True
+    """A gel without cracks needs a boundary in contact with the bath."""
+
     def __init__(self, mesh, cell_tags, materials: Mapping[int, Material],
                  environment: Environment, chemical_potential_facets: np.ndarray,
                  displacement_constraints: Sequence[DisplacementConstraint], *,
@@ -137,11 +140,10 @@ class SwellingProblem:
         self.materials = dict(materials)
         self._check_cell_tags(cell_tags)
 
-        mixed = basix.ufl.mixed_element([
+        self.W = self._create_space([
             basix.ufl.element("Lagrange", mesh.basix_cell(), displacement_degree, shape=(2,)),
             basix.ufl.element("Lagrange", mesh.basix_cell(), chemical_potential_degree),
         ])
-        self.W = fem.functionspace(mesh, mixed)
         self.w = fem.Function(self.W, name="state")
         self.w_n = fem.Function(self.W, name="previous_state")
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
@@ -153,9 +155,9 @@ class SwellingProblem:
             mesh, PETSc.ScalarType(self.initial_chemical_potential))
 
         self.dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": quadrature_degree})
-        u, mu = ufl.split(self.w)
-        u_n, _ = ufl.split(self.w_n)
-        v, eta = ufl.TestFunctions(self.W)
+        u, mu = self._standard_fields(self.w)[:2]
+        u_n = self._standard_fields(self.w_n)[0]
+        v, eta = self._standard_fields(ufl.TestFunction(self.W))[:2]
         self.u, self.mu = u, mu
         RT = environment.RT  # noqa: N806
         c_ex = environment.external_concentration
@@ -168,14 +170,12 @@ class SwellingProblem:
                                                    **self._law_args)
         self.jacobian = ufl.derivative(self.residual, self.w)
 
+        self.chemical_potential_facets = np.asarray(chemical_potential_facets, dtype=np.int32)
         self.bcs = self._create_bcs(chemical_potential_facets, displacement_constraints)
-        options = default_petsc_options()
-        options.update(petsc_options or {})
-        self.problem = fem_petsc.NonlinearProblem(
-            self.residual, self.w, bcs=self.bcs, J=self.jacobian,
-            petsc_options_prefix=petsc_options_prefix, petsc_options=options)
-        self.snes = self.problem.solver
-        self.snes.setConvergenceHistory(reset=True)  # one history per solve
+        self._petsc_options = default_petsc_options()
+        self._petsc_options.update(petsc_options or {})
+        self._petsc_options_prefix = petsc_options_prefix
+        self._create_solver()
 
         self._fluid_fraction = self.expression_at_quadrature_points(
             ufl.det(self.deformation_gradient) - mf["solid_fraction"], quadrature_degree)
@@ -184,7 +184,27 @@ class SwellingProblem:
         self._owned_mu_dofs = mu_dofs[mu_dofs < owned]
         self.reset()
 
-    # -- set-up helpers -----------------------------------------------------------------------
+    # -- set-up helpers (a cracked problem overrides the first three) -------------------------
+    def _create_space(self, elements) -> fem.FunctionSpace:
+        """The mixed space of the fields (u, μ)."""
+        return fem.functionspace(self.mesh, basix.ufl.mixed_element(elements))
+
+    def _standard_fields(self, function) -> tuple:
+        """The UFL fields (u, μ, …) of a Function or Argument of :attr:`W`."""
+        return ufl.split(function)
+
+    def _solver_forms(self) -> tuple:
+        """Residual and Jacobian handed to SNES (UFL forms, or compiled Forms)."""
+        return self.residual, self.jacobian
+
+    def _create_solver(self) -> None:
+        residual, jacobian = self._solver_forms()
+        self.problem = fem_petsc.NonlinearProblem(
+            residual, self.w, bcs=self.bcs, J=jacobian,
+            petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options)
+        self.snes = self.problem.solver
+        self.snes.setConvergenceHistory(reset=True)  # one history per solve
+
     def _check_cell_tags(self, cell_tags) -> None:
         num_owned = self.mesh.topology.index_map(2).size_local
         tagged = np.zeros(num_owned, dtype=bool)
@@ -233,7 +253,7 @@ class SwellingProblem:
         W_u, W_mu = self.W.sub(0), self.W.sub(1)
         self.mesh.topology.create_connectivity(1, 2)
         mu_dofs = fem.locate_dofs_topological(W_mu, 1, np.asarray(mu_facets, dtype=np.int32))
-        if self.mesh.comm.allreduce(len(mu_dofs), op=MPI.SUM) == 0:
+        if self.mesh.comm.allreduce(len(mu_dofs), op=MPI.SUM) == 0 and self._needs_bath:
             raise ValueError("chemical_potential_facets is empty: the gel needs a boundary in "
                              "contact with the bath")
         bcs = [fem.dirichletbc(self.boundary_chemical_potential, mu_dofs, W_mu)]
@@ -280,6 +300,10 @@ class SwellingProblem:
         local = float(np.min(values)) if values.size else np.inf
         return self.mesh.comm.allreduce(local, op=MPI.MIN)
 
+    def min_fluid_fraction(self) -> float:
+        """The minimum over quadrature points of J − n_s0 in the current state."""
+        return self.min_over_cells(self._fluid_fraction)
+
     def assemble_scalar(self, form) -> float:
         """Global value of a scalar UFL form (summed over ranks)."""
         return self.mesh.comm.allreduce(fem.assemble_scalar(fem.form(form)), op=MPI.SUM)
@@ -317,7 +341,7 @@ class SwellingProblem:
         iterations = self.snes.getIterationNumber()
         history = np.array(self.snes.getConvergenceHistory()[0][: iterations + 1])
         converged = reason > 0 and np.all(np.isfinite(self.w.x.array))
-        margin = self.min_over_cells(self._fluid_fraction) if converged else -np.inf
+        margin = self.min_fluid_fraction() if converged else -np.inf
         return StepResult(bool(converged), int(iterations), snes_reason_name(reason),
                           float(margin), history)
 

@@ -27,8 +27,12 @@ import time
 import numpy as np
 import pytest
 import ufl
-from reference_laws import effective_stress, osmotic_pressure
-from scipy.optimize import brentq
+from consolidation import (
+    equilibrium_strain,
+    linearised_column,
+    series_top_displacement,
+    uniaxial_laws,
+)
 
 dolfinx = dx.import_dolfinx()
 from mpi4py import MPI  # noqa: E402
@@ -37,48 +41,6 @@ HEIGHT = 1.0  # L [mm]
 WIDTH = 0.02  # w [mm]
 MATERIAL = dx.Material(shear_modulus=1.0)
 ENVIRONMENT = dx.Environment()
-
-
-# -- independent numpy model (paper eqs. 15 and 12, tests/reference_laws.py) ------------------
-def _uniaxial_laws(material: dx.Material, environment: dx.Environment):
-    """σ_e,yy(ε) and π(ε) for F = diag(1, 1 + ε, 1)."""
-    def sigma_yy(eps: float) -> float:
-        F = np.diag([1.0, 1.0 + eps, 1.0])  # noqa: N806
-        return effective_stress(F, material.shear_modulus, material.solid_fraction)[1, 1]
-
-    def pi(eps: float) -> float:
-        return osmotic_pressure(1.0 + eps, c_fc0=material.fixed_charge_density,
-                                c_ex=environment.external_concentration,
-                                n_s0=material.solid_fraction, RT=environment.RT)
-
-    return sigma_yy, pi
-
-
-def linearised_column(material: dx.Material, environment: dx.Environment,
-                      step: float = 1e-6) -> tuple[float, float, float]:
-    """μ₀ = −π(1), aggregate modulus H_a and consolidation coefficient c_v, by central FD."""
-    sigma_yy, pi = _uniaxial_laws(material, environment)
-    d_sigma = (sigma_yy(step) - sigma_yy(-step)) / (2 * step)
-    d_pi = (pi(step) - pi(-step)) / (2 * step)  # dπ/dJ, since J = 1 + ε
-    aggregate_modulus = d_sigma - d_pi
-    return -pi(0.0), aggregate_modulus, material.permeability * aggregate_modulus
-
-
-def equilibrium_strain(material: dx.Material, environment: dx.Environment, mu: float) -> float:
-    """Uniform strain of the column in equilibrium with the bath μ: σ_e,yy(ε) = μ + π(ε)."""
-    sigma_yy, pi = _uniaxial_laws(material, environment)
-    upper = 0.5
-    while sigma_yy(upper) - mu - pi(upper) < 0:
-        upper *= 2
-    return brentq(lambda e: sigma_yy(e) - mu - pi(e), 0.0, upper, xtol=1e-14, rtol=1e-14)
-
-
-def series_top_displacement(t, delta: float, aggregate_modulus: float, c_v: float,
-                            height: float, terms: int = 400) -> np.ndarray:
-    """u_top(t) = (δ L / H_a)(1 − Σ_m 2/M² exp(−M² c_v t / L²)), M = (2m + 1)π/2."""
-    M = (2 * np.arange(terms) + 1) * np.pi / 2  # noqa: N806
-    decay = np.exp(-np.outer(np.atleast_1d(t), M**2) * c_v / height**2)
-    return delta * height / aggregate_modulus * (1.0 - decay @ (2.0 / M**2))
 
 
 # -- the FE column -------------------------------------------------------------------------------
@@ -195,7 +157,7 @@ def test_large_load_half_swelling_time_converges():
     expected = eps_final * HEIGHT
     # Left-over μ − μ_ex strains the column by (μ − μ_ex) / H_t, H_t = d(σ_e,yy − π)/dε at
     # the equilibrium, so |final − expected| <= L max|μ − μ_ex| / H_t (factor 2: nonlinearity).
-    sigma_yy, pi = _uniaxial_laws(MATERIAL, ENVIRONMENT)
+    sigma_yy, pi = uniaxial_laws(MATERIAL, ENVIRONMENT)
     h = 1e-6
     tangent = (sigma_yy(eps_final + h) - pi(eps_final + h)
                - sigma_yy(eps_final - h) + pi(eps_final - h)) / (2 * h)

@@ -43,7 +43,7 @@ def test_steady_channel_flow_is_the_cubic_law(angle):
     opening = fem.Constant(mesh, OPENING)
     dt = fem.Constant(mesh, 1.0)
     # Steady state: the opening does not change, so only the channel flow remains.
-    residual = channel_residual(opening, opening, mu_d, eta, n, dt, VISCOSITY, ufl.ds)
+    residual = channel_residual(opening, opening, opening, mu_d, eta, n, dt, VISCOSITY, ufl.ds)
     J = xfem.form(None, enrichment, interface=ufl.derivative(residual, w))
     A = fem.assemble_matrix(J).to_scipy().tocsr()
 

@@ -34,27 +34,35 @@ def channel_flux(opening, crack_potential, normal, fluid_viscosity):
         crack_potential, normal)
 
 
-def channel_residual(opening, opening_previous, crack_potential, test, normal, dt,
-                     fluid_viscosity, ds, leak_off=None):
-    r"""Weak form of the crack-channel mass balance, backward Euler, multiplied by Δt.
+def channel_residual(storage, storage_previous, opening, crack_potential, test, normal, dt,
+                     fluid_viscosity, ds, stretch=1.0, leak_off=None):
+    r"""Weak form of the crack-channel mass balance per reference length, backward Euler, × Δt.
 
-    .. math:: \int_\Gamma \eta\,(u_n - u_n^{prev}) + \Delta t\, k_d\, \partial_s\mu_d\,
-              \partial_s\eta + \Delta t\, \eta\, q_{leak} \, d\Gamma
+    .. math:: \int_{\Gamma_0} \eta\,(w - w^{prev}) + \Delta t\, \frac{k_d}{\lambda_t}\,
+              \partial_{s_0}\mu_d\, \partial_{s_0}\eta + \Delta t\, \eta\, q_{leak}
+              \, d\Gamma_0
+
+    The balance of eq. 10 written along the reference crack: w = u_n λ_t is the fluid stored per
+    reference length, ∂/∂s = (1/λ_t) ∂/∂s₀ with λ_t the stretch of the crack line, and q_leak
+    the fluid leaving through both faces per reference length. With λ_t = 1 and w = u_n it is
+    eq. 10 on a crack that does not stretch.
 
     Args:
-        opening: u_n on the crack now.
-        opening_previous: u_n at the last accepted step.
+        storage: w now.
+        storage_previous: w at the last accepted step.
+        opening: u_n now (sets the conductivity k_d, eq. 11).
         crack_potential: μ_d (a crack field).
         test: the test function of μ_d.
-        normal: the crack normal (``ufl.FacetNormal`` in an interface form).
+        normal: the reference crack normal (``ufl.FacetNormal`` in an interface form).
         dt: the time step.
         fluid_viscosity: μ_visc [MPa·s].
         ds: the interface measure.
-        leak_off: q_leak = q⁺ + q⁻, the fluid leaving through the faces, or None.
+        stretch: λ_t.
+        leak_off: q_leak = q⁺ + q⁻, or None.
     """
     k_d = channel_conductivity(opening, fluid_viscosity)
-    form = (test * (opening - opening_previous)
-            + dt * k_d * tangential_derivative(crack_potential, normal)
+    form = (test * (storage - storage_previous)
+            + dt * k_d / stretch * tangential_derivative(crack_potential, normal)
             * tangential_derivative(test, normal)) * ds
     if leak_off is not None:
         form += dt * test * leak_off * ds

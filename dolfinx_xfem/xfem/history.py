@@ -104,6 +104,37 @@ class InterfaceHistory:
             out[s] = phi @ values[V.dofmap.list[cell]]
         return out
 
+    def evaluate_average_gradient(self, w, field: int) -> np.ndarray:
+        """(segments, points, bs, 2) gradient of the mean ⟨f⟩ = ½(f⁺ + f⁻) at the points.
+
+        ⟨f⟩ = Σ φ_i (f̂_i + (½ − H(x_i)) f̃_i) (see :class:`~dolfinx_xfem.xfem.Enrichment`),
+        whose gradient is the mean of the faces' gradients.
+        """
+        enrichment = self.enrichment
+        space = enrichment.space
+        mesh = space.space.mesh
+        V, std = space.collapsed(field)
+        _, enr = space.collapsed(space.enriched_subspace(field))
+        slot = space.enriched.index(field)
+        bs = V.dofmap.index_map_bs
+        element = V.ufl_element()
+        scalar = element.sub_elements[0] if element.block_size > 1 else element
+        standard, enriched = w.x.array[std].reshape(-1, bs), w.x.array[enr].reshape(-1, bs)
+        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
+        points = self.quadrature_points()
+        out = np.zeros((len(self.segments), len(self.points), bs, 2))
+        for s, cell in enumerate(enrichment.interface_cells):
+            x = geometry[cell]
+            jacobian = np.array([x[1] - x[0], x[2] - x[0]]).T
+            X = reference_coordinates(x, points[s])
+            dphi = scalar.basix_element.tabulate(1, X)[1:3, :, :, 0]  # (2, points, nodes)
+            dphi = np.einsum("jk,jpa->pak", np.linalg.inv(jacobian), dphi)  # J⁻ᵀ ∇_X φ
+            nodes = V.dofmap.list[cell]
+            shift = enrichment.interface_shifts[s][0][slot]
+            mean = standard[nodes] + shift[:, None] * enriched[nodes]
+            out[s] = np.einsum("pak,ab->pbk", dphi, mean)
+        return out
+
     def transfer(self, enrichment: Enrichment) -> "InterfaceHistory":
         """The history on a new crack state (same mesh).
 

@@ -1,0 +1,276 @@
+r"""The swelling gel with cracks that hold fluid: the enhanced local pressure (ELP) model.
+
+:class:`CrackedSwellingProblem` is a :class:`~dolfinx_xfem.swelling.SwellingProblem` on a
+Heaviside-enriched space (:mod:`dolfinx_xfem.xfem`): the displacement u and the chemical
+potential μ jump across the cracks, and every crack carries its own chemical potential μ_d
+(the ELP, a P1 crack field). On the cracks (../shared/MODEL.md, "Crack laws"):
+
+* traction continuity with the crack fluid pressure p_d = μ_d + π_d and the cohesive law
+  (paper eqs. 9, 14; :mod:`dolfinx_xfem.physics.crack_faces`);
+* the channel mass balance with the cubic law (eqs. 10, 11;
+  :mod:`dolfinx_xfem.physics.crack_flow`), with the fluid stored in the opening;
+* exchange with the faces: continuity μ^± = μ_d by a penalty c = α k/h (default), or a finite
+  leak-off coefficient C_L;
+* μ_d = μ_ex where a crack meets the bath (its mouth).
+
+The residual, per reference length on Γ₀ and multiplied by Δt in the mass rows like the bulk's:
+
+.. math::
+    R = R_{bulk} + \int_{\Gamma_0} [[v]]\cdot P N
+        + \Delta t \sum_\pm \eta^\pm q_{out}^\pm
+        + \eta_d (w - w_n) + \Delta t \frac{k_d}{\lambda_t} \partial_{s_0}\mu_d
+          \partial_{s_0}\eta_d - \Delta t\, \eta_d \sum_\pm q_{out}^\pm \, d\Gamma_0,
+    \qquad q_{out}^\pm = \lambda_t c (\mu^\pm - \mu_d),
+
+so the fluid that leaves a face enters the channel and the fluid in the gel and the cracks
+changes only by what crosses the boundary (tested to round-off). The cohesive history κ is
+updated only by :meth:`CrackedSwellingProblem.accept`.
+"""
+
+from __future__ import annotations
+
+from dolfinx_xfem import xfem
+from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.materials import check_fields
+from dolfinx_xfem.physics import crack_faces, hydrogel
+from dolfinx_xfem.physics.cohesive import CohesiveLaw
+from dolfinx_xfem.physics.crack_flow import channel_residual
+from dolfinx_xfem.swelling import SwellingProblem
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+import ufl
+from petsc4py import PETSc
+
+dolfinx = import_dolfinx()
+from dolfinx import fem  # noqa: E402
+from mpi4py import MPI  # noqa: E402
+
+__all__ = ["CrackFluid", "CrackedSwellingProblem"]
+
+DISPLACEMENT, CHEMICAL_POTENTIAL, CRACK_POTENTIAL = 0, 1, 2
+"""Field numbers in the enriched space (the enriched copies of u and μ follow)."""
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class CrackFluid:
+    """The fluid in the cracks and its exchange with the faces."""
+
+    fluid_viscosity: float = 1.0e-9
+    """μ_visc of the cubic law [MPa·s]."""
+    osmotic_pressure: float = 0.0
+    """π_d, so that p_d = μ_d + π_d [MPa]; 0: bath fluid, no fixed charge **[choice]**."""
+    leak_off: float | None = None
+    """C_L [mm/(MPa·s)]: q^± = C_L (μ_d − μ^±); None: continuity μ^± = μ_d (default)."""
+    continuity_penalty: float = 50.0
+    """α of the continuity penalty c = α k/h (k of the face's material, h its cell size)."""
+    held_at_bath: bool = False
+    """Hold μ_d at the bath value along the whole crack (a crack that conducts without loss),
+    instead of solving the channel."""
+
+    def __post_init__(self):
+        check_fields(self, {"fluid_viscosity": {"low": 0.0},
+                            "osmotic_pressure": {},
+                            "continuity_penalty": {"low": 0.0}})
+        if self.leak_off is not None and not self.leak_off > 0:
+            raise ValueError(f"CrackFluid.leak_off must be positive or None, got {self.leak_off}")
+
+
+class CrackedSwellingProblem(SwellingProblem):
+    """Swelling hydrogel with fluid-filled cohesive cracks (ELP model), plane strain.
+
+    Args:
+        mesh, cell_tags, materials, environment, chemical_potential_facets,
+        displacement_constraints: as for :class:`~dolfinx_xfem.swelling.SwellingProblem`; the
+            bath facets may be empty if the cracks drain the gel.
+        cracks: the cracks (:class:`~dolfinx_xfem.xfem.Crack`), fixed in this problem.
+        cohesive_law: the law of the crack faces, or None for faces that carry only the fluid
+            pressure (no cohesion, no contact).
+        crack_fluid: the crack fluid and its exchange with the faces.
+        interface_quadrature_degree: Gauss degree on the crack segments (and of κ's points).
+        Other keywords: as for :class:`~dolfinx_xfem.swelling.SwellingProblem`.
+    """
+
+    _needs_bath = False
+
+    def __init__(self, mesh, cell_tags, materials, environment, chemical_potential_facets,
+                 displacement_constraints, *, cracks: Sequence[xfem.Crack],
+                 cohesive_law: CohesiveLaw | None = None,
+                 crack_fluid: CrackFluid | None = None, interface_quadrature_degree: int = 4,
+                 **kwargs):
+        if not cracks:
+            raise ValueError("CrackedSwellingProblem needs at least one crack; use "
+                             "SwellingProblem for a gel without cracks")
+        self.cracks = list(cracks)
+        self.cohesive_law = cohesive_law
+        self.crack_fluid = crack_fluid or CrackFluid()
+        self._interface_degree = interface_quadrature_degree
+        kwargs.setdefault("petsc_options_prefix", "cracked_swelling_")
+        super().__init__(mesh, cell_tags, materials, environment, chemical_potential_facets,
+                         displacement_constraints, **kwargs)
+
+    # -- the enriched space and the crack state ---------------------------------------------------
+    def _create_space(self, elements):
+        self.space = xfem.create_enriched_functionspace(
+            self.mesh, elements + [elements[CHEMICAL_POTENTIAL]],
+            enriched=[DISPLACEMENT, CHEMICAL_POTENTIAL], crack_fields=[CRACK_POTENTIAL])
+        self.cut = xfem.compute_cut(self.mesh, self.cracks)
+        self.enrichment = xfem.Enrichment(self.space, self.cut)
+        self.opening_history = xfem.InterfaceHistory(self.enrichment, self._interface_degree,
+                                                     name="largest_opening")
+        return self.space.space
+
+    def _standard_fields(self, function):
+        return self.space.split(function)[0]
+
+    def _jumps(self, function):
+        return self.space.split(function)[1]
+
+    def _create_bcs(self, mu_facets, constraints) -> list:
+        bcs = super()._create_bcs(mu_facets, constraints)
+        W = self.W
+        bath = self.boundary_chemical_potential
+        # The bath holds μ itself on its facets: no jump of μ there either.
+        mu_jump = self.space.enriched_subspace(CHEMICAL_POTENTIAL)
+        bath_jump_dofs = fem.locate_dofs_topological(W.sub(mu_jump), 1, np.asarray(
+            mu_facets, dtype=np.int32))
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), bath_jump_dofs, W.sub(mu_jump)))
+        # A constraint fixes the total displacement, so its jump too.
+        u_jump = self.space.enriched_subspace(DISPLACEMENT)
+        for c in constraints:
+            dofs = fem.locate_dofs_topological(W.sub(u_jump).sub(c.component), c.dim,
+                                               np.asarray(c.entities, dtype=np.int32))
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs,
+                                       W.sub(u_jump).sub(c.component)))
+        bcs += self.enrichment.bcs
+        if self.crack_fluid.held_at_bath:
+            inactive = np.unique(np.concatenate(
+                [bc.dof_indices()[0] for bc in self.enrichment.bcs]))
+            _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
+            held = np.setdiff1d(crack_dofs, inactive).astype(np.int32)
+        else:
+            held = self.enrichment.mouth_dofs(CRACK_POTENTIAL)
+        bcs.append(fem.dirichletbc(bath, held, W.sub(CRACK_POTENTIAL)))
+        self._held_crack_dofs = held
+        return bcs
+
+    # -- the interface residual --------------------------------------------------------------------
+    def _interface_residual(self):
+        """Momentum, face exchange and channel terms on the cracks (module docstring)."""
+        (u, mu, mu_d), (jump_u, jump_mu) = self.space.split(self.w)
+        (u_n, _, _), (jump_u_n, _) = self.space.split(self.w_n)
+        (v, eta, eta_d), (jump_v, jump_eta) = self.space.split(ufl.TestFunction(self.W))
+        N = ufl.FacetNormal(self.mesh)
+        ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
+        fluid = self.crack_fluid
+        self.crack_osmotic_pressure = fem.Constant(self.mesh,
+                                                   PETSc.ScalarType(fluid.osmotic_pressure))
+        # In the interface form u is the mean of the faces, so F is the mean of theirs.
+        F = hydrogel.deformation_gradient(u)
+        F_n = hydrogel.deformation_gradient(u_n)
+        traction = crack_faces.face_traction(F, N, jump_u, mu_d + self.crack_osmotic_pressure,
+                                             self.cohesive_law, self.opening_history.function)
+        stretch = crack_faces.crack_stretch(F, N)
+        if fluid.leak_off is None:
+            Q = fem.functionspace(self.mesh, ("DG", 0))
+            cell_size = fem.Function(Q, name="cell_size")
+            cells = np.arange(len(cell_size.x.array), dtype=np.int32)
+            cell_size.x.array[:] = self.mesh.h(2, cells)
+            coefficient = (fluid.continuity_penalty * self.material_fields["permeability"]
+                           / cell_size)
+        else:
+            coefficient = fluid.leak_off
+        faces = ((mu + 0.5 * jump_mu, eta + 0.5 * jump_eta),
+                 (mu - 0.5 * jump_mu, eta - 0.5 * jump_eta))
+        out = [-crack_faces.exchange_flux(face, mu_d, coefficient, stretch)
+               for face, _ in faces]
+        self._outflow = out
+        dt = self.dt
+        momentum = ufl.dot(traction, jump_v) * ds
+        exchange = dt * sum(test * q for (_, test), q in zip(faces, out, strict=True)) * ds
+        opening = crack_faces.normal_opening(jump_u, F, N)
+        self._stored_fluid = crack_faces.stored_fluid(jump_u, F, N)
+        channel = channel_residual(self._stored_fluid, crack_faces.stored_fluid(jump_u_n, F_n, N),
+                                   opening, mu_d, eta_d, N, dt, fluid.fluid_viscosity, ds,
+                                   stretch=stretch, leak_off=-sum(out))
+        self._opening = opening
+        return momentum + exchange + channel
+
+    def _solver_forms(self):
+        interface = self._interface_residual()
+        self.interface_residual = interface
+        histories = [self.opening_history]
+        residual = xfem.form(self.residual, self.enrichment, interface=interface,
+                             histories=histories)
+        jacobian = xfem.form(self.jacobian, self.enrichment,
+                             interface=ufl.derivative(interface, self.w), histories=histories)
+        return residual, jacobian
+
+    # -- state -----------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Stress-free start (u = 0, μ = μ₀), no jumps, μ_d = μ₀ on the cracks, κ = 0."""
+        super().reset()
+        inactive = np.unique(np.concatenate([bc.dof_indices()[0] for bc in self.enrichment.bcs]))
+        _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
+        on_crack = np.setdiff1d(crack_dofs, inactive)
+        for f in (self.w, self.w_n):
+            f.x.array[on_crack] = self.initial_chemical_potential
+            f.x.scatter_forward()
+        self.opening_history.values[:] = 0.0
+        self.opening_history.sync()
+
+    def accept(self) -> None:
+        """Accept the step and update the cohesive history κ = max(κ, u_n) (eq. 14)."""
+        super().accept()
+        self.opening_history.values[:] = np.maximum(self.opening_history.values,
+                                                    self.normal_opening_at_points())
+        self.opening_history.sync()
+
+    def normal_opening_at_points(self) -> np.ndarray:
+        """(segments, points) u_n = [[u]]·n at the Gauss points of the owned crack segments."""
+        h = self.opening_history
+        jump = h.evaluate_jump(self.w, DISPLACEMENT)
+        grad = h.evaluate_average_gradient(self.w, DISPLACEMENT)
+        F = np.eye(2) + grad
+        m = np.einsum("spji,sj->spi", np.linalg.inv(F), h.normals())  # F⁻ᵀN
+        n = m / np.linalg.norm(m, axis=2)[:, :, None]
+        return np.einsum("spi,spi->sp", jump, n)
+
+    def min_fluid_fraction(self) -> float:
+        """The minimum of J − n_s0 at the quadrature points of the cells away from the cracks.
+
+        The cut cells are not checked (the Expression sees the standard fields only there).
+        """
+        num_owned = self.mesh.topology.index_map(2).size_local
+        plain = np.setdiff1d(np.arange(num_owned, dtype=np.int32), self.enrichment.xfem_cells)
+        values = self._fluid_fraction.eval(self.mesh, plain)
+        local = float(np.min(values)) if values.size else np.inf
+        return self.mesh.comm.allreduce(local, op=MPI.MIN)
+
+    # -- quantities on the cracks -----------------------------------------------------------------
+    def _assemble_interface(self, integrand) -> float:
+        ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
+        form = xfem.form(None, self.enrichment, interface=integrand * ds,
+                         histories=[self.opening_history])
+        return self.mesh.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def crack_fluid_volume(self) -> float:
+        """∫_Γ₀ [[u]]·(J F⁻ᵀN) dΓ₀: the fluid held in the cracks [mm² per mm of thickness]."""
+        return self._assemble_interface(self._stored_fluid)
+
+    def mean_opening(self) -> float:
+        """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm]."""
+        return self._assemble_interface(self._opening) / self._assemble_interface(
+            fem.Constant(self.mesh, 1.0))
+
+    def leak_off_rate(self) -> float:
+        """∫_Γ₀ (q⁺ + q⁻) dΓ₀: the fluid flowing from the gel into the cracks [mm²/s]."""
+        return self._assemble_interface(sum(self._outflow))
+
+    def gel_fluid_volume(self) -> float:
+        """∫_Ω₀ J dΩ₀, the current volume of the gel (solid and fluid) [mm²]."""
+        u = self._standard_fields(self.w)[0]
+        form = xfem.form(ufl.det(hydrogel.deformation_gradient(u)) * self.dx, self.enrichment)
+        return self.mesh.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
