@@ -3,6 +3,11 @@
 The mesh is graded: ``surface_size`` through the shell (where cracks start and the paper's
 spacing rule asks for about 0.01 mm), growing to ``interior_size`` towards the centre. The
 centre and the point (R_core, 0) are mesh vertices, for the two point supports.
+
+With a :class:`RadialSlit` the mesh is cut along a radial segment from the outer surface
+inwards: gmsh's Crack plugin duplicates the nodes on it (the mouth on the outer circle too, the
+tip not), so a plain conforming computation sees a crack open to the bath, as reference for
+XFEM. Both faces of the cut are tagged :data:`SLIT_FACET_TAG`.
 """
 
 from __future__ import annotations
@@ -17,13 +22,15 @@ import numpy as np
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402
 
-__all__ = ["BEAD_CELL_TAGS", "BEAD_FACET_TAGS", "BeadGeometry", "check_bead_tags",
-           "create_bead_mesh", "read_bead_mesh"]
+__all__ = ["BEAD_CELL_TAGS", "BEAD_FACET_TAGS", "SLIT_FACET_TAG", "BeadGeometry", "RadialSlit",
+           "check_bead_tags", "create_bead_mesh", "read_bead_mesh"]
 
 BEAD_CELL_TAGS = {"core": 1, "middle": 2, "shell": 3}
 """Physical-group name and cell tag of each material region."""
 BEAD_FACET_TAGS = {"outer": 10}
 """Physical-group name and facet tag of the outer surface (the bath)."""
+SLIT_FACET_TAG = 11
+"""Facet tag (physical group ``slit``) of both faces of a :class:`RadialSlit`."""
 
 
 @dataclasses.dataclass(slots=True, frozen=True)
@@ -53,14 +60,44 @@ class BeadGeometry:
                              f"interior_size = {self.interior_size}")
 
 
-def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0):
+@dataclasses.dataclass(slots=True, frozen=True)
+class RadialSlit:
+    """A straight radial cut from the outer surface inwards (a crack meshed conformingly) [mm].
+
+    The segment runs from r = outer_radius to r = outer_radius − length at the polar angle
+    ``angle_degrees``; it must end outside the core (length < outer_radius − core_radius).
+    """
+
+    angle_degrees: float = 45.0
+    """Polar angle of the slit, counter-clockwise from the x axis [degrees]."""
+    length: float = 0.05
+    """Radial length of the slit from the outer surface [mm]."""
+
+    def __post_init__(self):
+        check_fields(self, {"angle_degrees": {}, "length": {"low": 0.0}})
+
+
+def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0,
+                     slit: RadialSlit | None = None):
     """Mesh the bead with gmsh on ``rank`` and distribute it over ``comm``.
+
+    Args:
+        geometry: radii and mesh sizes.
+        comm: communicator to distribute the mesh over.
+        rank: rank of ``comm`` that runs gmsh.
+        slit: if given, cut the mesh along this radial slit: its nodes are duplicated (the
+            mouth node on the outer circle too, the tip node not), the mesh size along it is
+            ``surface_size``, and the facets on both of its faces carry :data:`SLIT_FACET_TAG`.
 
     Returns:
         ``(mesh, cell_tags, facet_tags)``; tags as in :data:`BEAD_CELL_TAGS` and
-        :data:`BEAD_FACET_TAGS`.
+        :data:`BEAD_FACET_TAGS` (and :data:`SLIT_FACET_TAG` with a slit).
     """
     import gmsh
+
+    if slit is not None and not slit.length < geometry.outer_radius - geometry.core_radius:
+        raise ValueError(f"RadialSlit.length = {slit.length} must be less than outer_radius - "
+                         f"core_radius = {geometry.outer_radius - geometry.core_radius}")
 
     initialized_here = not gmsh.isInitialized()
     if initialized_here:
@@ -69,13 +106,15 @@ def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0)
     gmsh.model.add("bead")
     try:
         if comm.rank == rank:
-            _build_bead_model(gmsh, geometry)
+            _build_bead_model(gmsh, geometry, slit)
         data = dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, rank, gdim=2)
     finally:
         gmsh.model.remove()
         if initialized_here:
             gmsh.finalize()
     check_bead_tags(data.cell_tags, data.facet_tags, comm)
+    if slit is not None:
+        check_bead_tags(data.cell_tags, data.facet_tags, comm, {"slit": SLIT_FACET_TAG})
     return data.mesh, data.cell_tags, data.facet_tags
 
 
@@ -91,10 +130,15 @@ def read_bead_mesh(filename: str, comm=MPI.COMM_WORLD, rank: int = 0):
     return data.mesh, data.cell_tags, data.facet_tags
 
 
-def check_bead_tags(cell_tags, facet_tags, comm) -> None:
-    """Raise ValueError unless every bead region and the outer surface are tagged (globally)."""
+def check_bead_tags(cell_tags, facet_tags, comm, facet_groups: dict[str, int] | None = None
+                    ) -> None:
+    """Raise ValueError unless every bead region and the outer surface are tagged (globally).
+
+    ``facet_groups`` replaces :data:`BEAD_FACET_TAGS` as the facet groups demanded.
+    """
+    facet_groups = BEAD_FACET_TAGS if facet_groups is None else facet_groups
     for kind, tags, expected in (("cell", cell_tags, BEAD_CELL_TAGS),
-                                 ("facet", facet_tags, BEAD_FACET_TAGS)):
+                                 ("facet", facet_tags, facet_groups)):
         if tags is None:
             raise ValueError(f"the bead mesh has no {kind} physical groups; it needs "
                              f"{_describe(expected)}")
@@ -109,10 +153,19 @@ def _describe(groups: dict[str, int]) -> str:
     return ", ".join(f"'{name}' (tag {tag})" for name, tag in groups.items())
 
 
-def _build_bead_model(gmsh, g: BeadGeometry) -> None:
+def _build_bead_model(gmsh, g: BeadGeometry, slit: RadialSlit | None = None) -> None:
     occ = gmsh.model.occ
     disks = [occ.addDisk(0, 0, 0, r, r) for r in (g.core_radius, g.inner_radius, g.outer_radius)]
-    fragments, _ = occ.fragment([(2, disks[2])], [(2, disks[0]), (2, disks[1])])
+    tools = [(2, disks[0]), (2, disks[1])]
+    if slit is not None:
+        direction = np.array([np.cos(np.radians(slit.angle_degrees)),
+                              np.sin(np.radians(slit.angle_degrees)), 0.0])
+        mouth_xyz = g.outer_radius * direction
+        tip_xyz = (g.outer_radius - slit.length) * direction
+        # Fragmenting with the segment embeds it in the shell (and the middle, if it reaches
+        # there) and splits the outer circle at the mouth.
+        tools.append((1, occ.addLine(occ.addPoint(*mouth_xyz), occ.addPoint(*tip_xyz))))
+    fragments, children = occ.fragment([(2, disks[2])], tools)
     occ.synchronize()
     centre = occ.addPoint(0, 0, 0)
     occ.synchronize()
@@ -129,6 +182,14 @@ def _build_bead_model(gmsh, g: BeadGeometry) -> None:
     outer = [c for _, c in gmsh.model.getBoundary([(2, shell)], oriented=False)
              if abs(radius_of_curve(gmsh, c) - g.outer_radius) < 1e-6 * g.outer_radius]
     gmsh.model.addPhysicalGroup(1, outer, BEAD_FACET_TAGS["outer"], name="outer")
+    if slit is not None:
+        slit_curves = sorted({c for _, c in children[-1]})
+        gmsh.model.addPhysicalGroup(1, slit_curves, SLIT_FACET_TAG, name="slit")
+        tol = 1e-6 * g.outer_radius
+        mouth = gmsh.model.getEntitiesInBoundingBox(*(mouth_xyz - tol), *(mouth_xyz + tol), 0)
+        if len(mouth) != 1:
+            raise RuntimeError(f"gmsh: expected one point at the slit mouth, found {mouth}")
+        mouth_group = gmsh.model.addPhysicalGroup(0, [mouth[0][1]])
 
     # Fine through the whole shell, graded to interior_size at the centre.
     field = gmsh.model.mesh.field
@@ -141,12 +202,47 @@ def _build_bead_model(gmsh, g: BeadGeometry) -> None:
     field.setNumber(threshold, "SizeMax", g.interior_size)
     field.setNumber(threshold, "DistMin", g.outer_radius - g.inner_radius)
     field.setNumber(threshold, "DistMax", g.outer_radius)
-    field.setAsBackgroundMesh(threshold)
+    background = threshold
+    if slit is not None:
+        # surface_size along the slit also where it leaves the shell, graded as the shell is;
+        # inside the shell this field is never below the first.
+        slit_distance = field.add("Distance")
+        field.setNumbers(slit_distance, "CurvesList", slit_curves)
+        field.setNumber(slit_distance, "Sampling", 400)
+        slit_threshold = field.add("Threshold")
+        field.setNumber(slit_threshold, "InField", slit_distance)
+        field.setNumber(slit_threshold, "SizeMin", g.surface_size)
+        field.setNumber(slit_threshold, "SizeMax", g.interior_size)
+        field.setNumber(slit_threshold, "DistMin", 0.0)
+        field.setNumber(slit_threshold, "DistMax", g.inner_radius)
+        background = field.add("Min")
+        field.setNumbers(background, "FieldsList", [threshold, slit_threshold])
+    field.setAsBackgroundMesh(background)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     gmsh.model.mesh.generate(2)
+    if slit is not None:
+        _cut_along(gmsh, SLIT_FACET_TAG, mouth_group)
+
+
+def _cut_along(gmsh, curve_group: int, mouth_group: int) -> None:
+    """Duplicate the nodes on the physical curve ``curve_group`` (gmsh's Crack plugin).
+
+    The end points of the curve stay shared except those in the physical point group
+    ``mouth_group`` (the crack is open there), which is removed afterwards. The plugin puts the
+    duplicated line elements in a new curve in ``curve_group``, so the group holds both faces.
+    """
+    options = {"Dimension": 1, "PhysicalGroup": curve_group,
+               "OpenBoundaryPhysicalGroup": mouth_group, "NewPhysicalGroup": 0,
+               "NormalX": 0, "NormalY": 0, "NormalZ": 1, "SwapOrientation": 0, "DebugView": 0}
+    for name, value in options.items():  # plugin options outlive the model: set them all
+        gmsh.plugin.setNumber("Crack", name, value)
+    gmsh.plugin.run("Crack")
+    gmsh.model.removePhysicalGroups([(0, mouth_group)])
+    # The plugin leaves a gap in the node tags; dolfinx.io.gmsh needs them to be 1, ..., N.
+    gmsh.model.mesh.renumberNodes()
 
 
 def radius_of_curve(gmsh, curve: int) -> float:
