@@ -8,11 +8,20 @@ bath value μ_ex over ``loading.ramp_time`` and is then held until swelling equi
 
 from __future__ import annotations
 
+from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem, CrackFluid
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
-from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
+from dolfinx_xfem.meshes import (
+    BEAD_CELL_TAGS,
+    BEAD_FACET_TAGS,
+    BeadGeometry,
+    RadialSlit,
+    create_bead_mesh,
+)
 from dolfinx_xfem.output import HistoryWriter, SwellingVTXOutput
 from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
+from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
 from dolfinx_xfem.time_stepping import TimeStepping, linear_ramp, run_time_loop
 
@@ -30,7 +39,7 @@ from mpi4py import MPI  # noqa: E402
 
 __all__ = ["BeadObservables", "BeadResult", "BeadStudy", "Discretisation", "Loading",
            "OutputOptions", "bead_study_to_toml", "create_bead_problem", "load_bead_study",
-           "run_bead_study"]
+           "radial_crack", "run_bead_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -134,8 +143,21 @@ def bead_study_to_toml(study: BeadStudy) -> str:
     return to_toml({f.name: getattr(study, f.name) for f in dataclasses.fields(study)})
 
 
-def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: dict | None = None):
-    """Mesh the bead and set up its :class:`~dolfinx_xfem.swelling.SwellingProblem`.
+def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: dict | None = None,
+                        *, crack: RadialSlit | None = None,
+                        cohesive_law: CohesiveLaw | None = None,
+                        crack_fluid: CrackFluid | None = None):
+    """Mesh the bead and set up its swelling problem.
+
+    Args:
+        study: the bead study.
+        comm: communicator of the mesh.
+        petsc_options: SNES/KSP options added to the defaults.
+        crack: an initial radial crack from the surface (the paper's: 45°, the shell's
+            thickness); then the problem is a
+            :class:`~dolfinx_xfem.cracked_swelling.CrackedSwellingProblem`.
+        cohesive_law: the crack's cohesive law (None: faces carry the fluid pressure only).
+        crack_fluid: the crack fluid (default :class:`CrackFluid`).
 
     Returns:
         ``(problem, cell_tags, facet_tags)``.
@@ -145,14 +167,34 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: di
     supports = (locate_point_constraints(mesh, (0.0, 0.0), (0, 1))
                 + locate_point_constraints(mesh, (study.geometry.core_radius, 0.0), (1,)))
     d = study.discretisation
-    problem = SwellingProblem(
-        mesh, cell_tags, materials, study.environment,
-        chemical_potential_facets=facet_tags.find(BEAD_FACET_TAGS["outer"]),
-        displacement_constraints=supports, displacement_degree=d.displacement_degree,
-        chemical_potential_degree=d.chemical_potential_degree,
-        quadrature_degree=d.quadrature_degree, petsc_options=petsc_options,
-        petsc_options_prefix="bead_")
+    args = (mesh, cell_tags, materials, study.environment,
+            facet_tags.find(BEAD_FACET_TAGS["outer"]), supports)
+    options = {"displacement_degree": d.displacement_degree,
+               "chemical_potential_degree": d.chemical_potential_degree,
+               "quadrature_degree": d.quadrature_degree, "petsc_options": petsc_options,
+               "petsc_options_prefix": "bead_"}
+    if crack is None:
+        problem = SwellingProblem(*args, **options)
+    else:
+        problem = CrackedSwellingProblem(
+            *args, cracks=[radial_crack(mesh, study.geometry, crack)],
+            cohesive_law=cohesive_law, crack_fluid=crack_fluid, **options)
     return problem, cell_tags, facet_tags
+
+
+def radial_crack(mesh, geometry: BeadGeometry, slit: RadialSlit) -> xfem.Crack:
+    """The XFEM crack of a radial slit: from outside the bead in to r = R − length.
+
+    The tip moves forward to the far edge of its cell (XFEM tips lie on element edges); on the
+    polygonal mesh of a circle r = R − length that is a move of about h²/(8 r).
+    """
+    theta = np.radians(slit.angle_degrees)
+    direction = np.array([np.cos(theta), np.sin(theta)])
+    outside = geometry.outer_radius + 2 * geometry.surface_size
+    tip = geometry.outer_radius - slit.length
+    crack, _ = xfem.snap_tips_to_edges(mesh, xfem.Crack([outside * direction, tip * direction],
+                                                        name="initial"))
+    return crack
 
 
 def hoop_stress(problem, stress):

@@ -107,6 +107,7 @@ class CrackedSwellingProblem(SwellingProblem):
         self.cohesive_law = cohesive_law
         self.crack_fluid = crack_fluid or CrackFluid()
         self._interface_degree = interface_quadrature_degree
+        self._scalar_forms: dict = {}
         kwargs.setdefault("petsc_options_prefix", "cracked_swelling_")
         super().__init__(mesh, cell_tags, materials, environment, chemical_potential_facets,
                          displacement_constraints, **kwargs)
@@ -238,6 +239,10 @@ class CrackedSwellingProblem(SwellingProblem):
         n = m / np.linalg.norm(m, axis=2)[:, :, None]
         return np.einsum("spi,spi->sp", jump, n)
 
+    def _mass_dofs_held(self) -> np.ndarray:
+        """μ on the bath facets and μ_d where it is held (mouths, or the whole crack)."""
+        return np.concatenate([super()._mass_dofs_held(), self._held_crack_dofs])
+
     def min_fluid_fraction(self) -> float:
         """The minimum of J − n_s0 at the quadrature points of the cells away from the cracks.
 
@@ -250,27 +255,34 @@ class CrackedSwellingProblem(SwellingProblem):
         return self.mesh.comm.allreduce(local, op=MPI.MIN)
 
     # -- quantities on the cracks -----------------------------------------------------------------
-    def _assemble_interface(self, integrand) -> float:
-        ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
-        form = xfem.form(None, self.enrichment, interface=integrand * ds,
-                         histories=[self.opening_history])
-        return self.mesh.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+    def _assemble(self, name: str, bulk=None, interface=None) -> float:
+        """Global value of a scalar form on the cracked mesh, compiled on first use."""
+        if name not in self._scalar_forms:
+            ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
+            self._scalar_forms[name] = xfem.form(
+                None if bulk is None else bulk * self.dx, self.enrichment,
+                interface=None if interface is None else interface * ds,
+                histories=[self.opening_history] if interface is not None else ())
+        return self.mesh.comm.allreduce(fem.assemble_scalar(self._scalar_forms[name]),
+                                        op=MPI.SUM)
 
     def crack_fluid_volume(self) -> float:
         """∫_Γ₀ [[u]]·(J F⁻ᵀN) dΓ₀: the fluid held in the cracks [mm² per mm of thickness]."""
-        return self._assemble_interface(self._stored_fluid)
+        return self._assemble("crack_fluid_volume", interface=self._stored_fluid)
+
+    def crack_length(self) -> float:
+        """∫_Γ₀ dΓ₀, the reference length of all cracks [mm]."""
+        return self._assemble("crack_length", interface=fem.Constant(self.mesh, 1.0))
 
     def mean_opening(self) -> float:
         """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm]."""
-        return self._assemble_interface(self._opening) / self._assemble_interface(
-            fem.Constant(self.mesh, 1.0))
+        return self._assemble("opening", interface=self._opening) / self.crack_length()
 
     def leak_off_rate(self) -> float:
         """∫_Γ₀ (q⁺ + q⁻) dΓ₀: the fluid flowing from the gel into the cracks [mm²/s]."""
-        return self._assemble_interface(sum(self._outflow))
+        return self._assemble("leak_off", interface=sum(self._outflow))
 
     def gel_fluid_volume(self) -> float:
         """∫_Ω₀ J dΩ₀, the current volume of the gel (solid and fluid) [mm²]."""
         u = self._standard_fields(self.w)[0]
-        form = xfem.form(ufl.det(hydrogel.deformation_gradient(u)) * self.dx, self.enrichment)
-        return self.mesh.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+        return self._assemble("gel_volume", bulk=ufl.det(hydrogel.deformation_gradient(u)))

@@ -300,6 +300,23 @@ class SwellingProblem:
         local = float(np.min(values)) if values.size else np.inf
         return self.mesh.comm.allreduce(local, op=MPI.MIN)
 
+    def _mass_dofs_held(self) -> np.ndarray:
+        """Dofs of mass-balance rows whose unknown is held (μ on the bath facets)."""
+        return self.bcs[0].dof_indices()[0]
+
+    def step_inflow(self) -> float:
+        """Fluid that entered the gel through the held boundaries in the step just solved [mm²].
+
+        The consistent boundary flux: the residual of the mass rows at the held dofs (tested
+        with η = 1 there), so that with a converged step
+        ∫(J − J_n) dΩ₀ (+ the change of fluid in cracks) equals it to the solver's tolerance.
+        """
+        b = fem.assemble_vector(self.problem.F)
+        b.scatter_reverse(dolfinx.la.InsertMode.add)
+        owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+        dofs = self._mass_dofs_held()
+        return self.mesh.comm.allreduce(float(np.sum(b.array[dofs[dofs < owned]])), op=MPI.SUM)
+
     def min_fluid_fraction(self) -> float:
         """The minimum over quadrature points of J − n_s0 in the current state."""
         return self.min_over_cells(self._fluid_fraction)
@@ -320,7 +337,9 @@ class SwellingProblem:
 
     # -- time stepping -------------------------------------------------------------------------
     def reset(self) -> None:
-        """Stress-free initial state: u = 0, μ = μ₀ = −π(J = 1)."""
+        """Stress-free initial state: u = 0, μ = μ₀ = −π(J = 1), no fluid taken up."""
+        self.fluid_uptake = 0.0
+        """Fluid that entered through the held boundaries over the accepted steps [mm²]."""
         for f in (self.w, self.w_n):
             f.x.array[:] = 0.0
             f.sub(1).interpolate(lambda x: np.full(x.shape[1], self.initial_chemical_potential))
@@ -346,7 +365,8 @@ class SwellingProblem:
                           float(margin), history)
 
     def accept(self) -> None:
-        """Make the current state the last accepted one."""
+        """Make the current state the last accepted one; add its inflow to the uptake."""
+        self.fluid_uptake += self.step_inflow()
         self.w_n.x.array[:] = self.w.x.array
 
     def reject(self) -> None:
