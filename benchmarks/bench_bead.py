@@ -24,6 +24,12 @@ includes the same full JIT compilation; ``--jit-cache shared`` uses the normal c
 the first run compiles). ``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default to 1 in the
 children so that ranks do not oversubscribe the cores.
 
+With ``--with-crack`` every size also runs with the paper's initial crack (45°, through the
+shell; the pre-existing crack of ``demos/demo_cracked_bead.py``: the ELP model by XFEM, a
+cohesive law fully softened, contact, the crack channel open to the bath): the table then gives,
+per size, the cracked run's time per step and Newton iterations per step as ratios to the
+uncracked run of the same size.
+
 Run it (from the checkout, with the project's venv)::
 
     .venv/bin/python benchmarks/bench_bead.py                      # 1 rank: 0.04, 0.02, 0.01 mm
@@ -31,6 +37,7 @@ Run it (from the checkout, with the project's venv)::
     .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/bench_bead.py   # the same as --np 2
     .venv/bin/python benchmarks/bench_bead.py --sizes 0.05 0.025 --end-time 2
     .venv/bin/python benchmarks/bench_bead.py --single 0.02        # one size, one JSON line
+    .venv/bin/python benchmarks/bench_bead.py --with-crack --sizes 0.02 0.01
 
 The measured wall times depend on the machine and its load; compare rows of one run.
 """
@@ -75,6 +82,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                         "sys.executable, else the one on PATH)")
     parser.add_argument("--json", metavar="FILE", default=None,
                         help="also write the collected rows to this JSON file")
+    parser.add_argument("--with-crack", action="store_true",
+                        help="also run every size with the paper's initial crack and compare")
+    parser.add_argument("--crack", action="store_true",
+                        help="with --single: the bead with the initial crack")
     parser.add_argument("--single", type=float, default=None, metavar="H",
                         help="run one size in this process (under mpiexec for several ranks) "
                         "and print one JSON line; used by the parent")
@@ -86,6 +97,21 @@ def parse_args(argv=None) -> argparse.Namespace:
     if args.np is not None and args.np < 1:
         parser.error("--np must be >= 1")
     return args
+
+
+def crack_options(study, cracked: bool) -> dict:
+    """Keywords of create_bead_problem for the initial crack of demos/demo_cracked_bead.py."""
+    if not cracked:
+        return {}
+    from dolfinx_xfem.meshes import RadialSlit
+    from dolfinx_xfem.physics.cohesive import CohesiveLaw
+
+    shell = study.materials["shell"]
+    law = CohesiveLaw(ultimate_strength=shell.ultimate_strength,
+                      fracture_toughness=shell.fracture_toughness, contact_stiffness=1e4)
+    g = study.geometry
+    return {"crack": RadialSlit(45.0, g.outer_radius - g.inner_radius), "cohesive_law": law,
+            "initial_largest_opening": 100 * law.fracture_toughness / law.ultimate_strength}
 
 
 # -- one mesh size, in this process ------------------------------------------------------------
@@ -123,7 +149,7 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
 
         comm.Barrier()
         start = time.perf_counter()
-        problem, _, _ = bead.create_bead_problem(study, comm)
+        problem, _, _ = bead.create_bead_problem(study, comm, **crack_options(study, args.crack))
         comm.Barrier()
         setup = time.perf_counter() - start
         setup_jit, setup_jit_calls = jit_timer.total, jit_timer.calls
@@ -158,6 +184,7 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
     steps = len(records)
     return {
         "surface_size": surface_size,
+        "crack": bool(args.crack),
         "interior_size": args.interior_size,
         "ranks": comm.size,
         "cells": num_cells,
@@ -181,14 +208,19 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
 
 
 # -- the parent: one fresh process (group) per size, then the table ------------------------------
-def run_size(surface_size: float, args: argparse.Namespace, ranks: int, mpiexec: str) -> dict:
-    """Run ``--single surface_size`` in a fresh ``mpiexec -n ranks`` job and return its row."""
+def run_size(case: tuple[float, bool], args: argparse.Namespace, ranks: int,
+             mpiexec: str) -> dict:
+    """Run ``--single surface_size [--crack]`` in a fresh ``mpiexec -n ranks`` job."""
+    surface_size, cracked = case
     command = [mpiexec, "-n", str(ranks), sys.executable, str(pathlib.Path(__file__).resolve()),
                "--single", repr(surface_size), "--interior-size", repr(args.interior_size),
                "--end-time", repr(args.end_time), "--ramp-time", repr(args.ramp_time)]
-    return _harness.run_child(command, tag=RESULT_TAG, label=f"surface size {surface_size} mm",
+    if cracked:
+        command.append("--crack")
+    return _harness.run_child(command, tag=RESULT_TAG,
+                              label=f"surface size {surface_size} mm{' cracked' * cracked}",
                               private_cache=args.jit_cache == "private",
-                              cache_prefix="bench_bead_jit_")
+                              cache_prefix="bench_bead_jit_", numba=cracked)
 
 
 COLUMNS = [
@@ -211,9 +243,39 @@ COLUMNS = [
 ]
 
 
+CRACK_COLUMNS = [
+    ("h [mm]", "surface_size", "{:g}"),
+    ("DOFs", "dofs", "{:d}"),
+    ("steps", "steps", "{:d}"),
+    ("setup [s]", "setup_s", "{:.2f}"),
+    ("s/step", "step_s", "{:.3f}"),
+    ("Newton/step", "newton_per_step", "{:.2f}"),
+    ("failed", "failed_attempts", "{:d}"),
+    ("RSS [MiB]", "peak_rss_mib_max", "{:.0f}"),
+    ("x DOFs", lambda r, b: r["dofs"] / b["dofs"], "{:.2f}"),
+    ("x s/step", lambda r, b: r["step_s"] / b["step_s"], "{:.2f}"),
+    ("x Newton/step", lambda r, b: r["newton_per_step"] / b["newton_per_step"], "{:.2f}"),
+    ("x steps", lambda r, b: r["steps"] / b["steps"], "{:.2f}"),
+]
+
+
 def format_table(rows: list[dict]) -> str:
     """The table; ratios are against the coarsest row (largest surface size)."""
-    return _harness.format_table(rows, COLUMNS, max(rows, key=lambda r: r["surface_size"]))
+    plain = [r for r in rows if not r.get("crack")]
+    table = _harness.format_table(plain, COLUMNS, max(plain, key=lambda r: r["surface_size"]))
+    cracked = [r for r in rows if r.get("crack")]
+    if not cracked:
+        return table
+    lines = []
+    for row in cracked:
+        same = [r for r in plain if r["surface_size"] == row["surface_size"]]
+        if same:
+            lines.append(_harness.format_table([row], CRACK_COLUMNS, same[0]).splitlines())
+    if lines:
+        body = [lines[0][0], lines[0][1]] + [line[2] for line in lines]
+        table += ("\n\nwith the initial crack (x ... = ratio to the uncracked run of the same "
+                  "size):\n" + "\n".join(body))
+    return table
 
 
 def main_parent(args: argparse.Namespace) -> int:
@@ -227,9 +289,11 @@ def main_parent(args: argparse.Namespace) -> int:
           f"size {args.interior_size:g} mm, {args.end_time:g} s simulated (ramp "
           f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}, "
           f"source {_harness.source_version()}", flush=True)
+    cases = [(h, cracked) for h in sizes for cracked in ((False, True) if args.with_crack
+                                                          else (False,))]
     rows, failures, total = _harness.run_sizes(
-        sizes, lambda h: run_size(h, args, ranks, mpiexec),
-        lambda h: f"  running surface size {h:g} mm ...")
+        cases, lambda case: run_size(case, args, ranks, mpiexec),
+        lambda case: f"  running surface size {case[0]:g} mm{' with the crack' * case[1]} ...")
     if rows:
         jit_in_loop = max(r["jit_in_loop_s"] for r in rows)
         print(f"\n{format_table(rows)}\n\n"

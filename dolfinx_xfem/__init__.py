@@ -7,6 +7,7 @@ from dolfinx_xfem._dolfinx import import_dolfinx, package_version
 
 import_dolfinx()
 
+from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem, CrackFluid  # noqa: E402
 from dolfinx_xfem.materials import Environment, Material, ParameterError  # noqa: E402
 from dolfinx_xfem.swelling import (  # noqa: E402
     DisplacementConstraint,
@@ -24,6 +25,8 @@ from dolfinx_xfem.time_stepping import (  # noqa: E402
 __version__ = package_version()
 
 __all__ = [
+    "CrackFluid",
+    "CrackedSwellingProblem",
     "DisplacementConstraint",
     "Environment",
     "Material",

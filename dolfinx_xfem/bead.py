@@ -146,7 +146,8 @@ def bead_study_to_toml(study: BeadStudy) -> str:
 def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: dict | None = None,
                         *, crack: RadialSlit | None = None,
                         cohesive_law: CohesiveLaw | None = None,
-                        crack_fluid: CrackFluid | None = None):
+                        crack_fluid: CrackFluid | None = None,
+                        initial_largest_opening: float = 0.0):
     """Mesh the bead and set up its swelling problem.
 
     Args:
@@ -158,6 +159,8 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: di
             :class:`~dolfinx_xfem.cracked_swelling.CrackedSwellingProblem`.
         cohesive_law: the crack's cohesive law (None: faces carry the fluid pressure only).
         crack_fluid: the crack fluid (default :class:`CrackFluid`).
+        initial_largest_opening: the crack's initial κ (0: a fresh cohesive crack; ≫ G_c/τ_ult:
+            a pre-existing crack without cohesion).
 
     Returns:
         ``(problem, cell_tags, facet_tags)``.
@@ -178,7 +181,8 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: di
     else:
         problem = CrackedSwellingProblem(
             *args, cracks=[radial_crack(mesh, study.geometry, crack)],
-            cohesive_law=cohesive_law, crack_fluid=crack_fluid, **options)
+            cohesive_law=cohesive_law, crack_fluid=crack_fluid,
+            initial_largest_opening=initial_largest_opening, **options)
     return problem, cell_tags, facet_tags
 
 

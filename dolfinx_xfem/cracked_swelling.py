@@ -90,6 +90,9 @@ class CrackedSwellingProblem(SwellingProblem):
             pressure (no cohesion, no contact).
         crack_fluid: the crack fluid and its exchange with the faces.
         interface_quadrature_degree: Gauss degree on the crack segments (and of κ's points).
+        initial_largest_opening: κ the cracks start with [mm]: 0 for fresh cohesive cracks
+            (they hold up to τ_ult), or far beyond G_c/τ_ult for pre-existing cracks that carry
+            no cohesion but still resist closing by contact.
         Other keywords: as for :class:`~dolfinx_xfem.swelling.SwellingProblem`.
     """
 
@@ -99,7 +102,7 @@ class CrackedSwellingProblem(SwellingProblem):
                  displacement_constraints, *, cracks: Sequence[xfem.Crack],
                  cohesive_law: CohesiveLaw | None = None,
                  crack_fluid: CrackFluid | None = None, interface_quadrature_degree: int = 4,
-                 **kwargs):
+                 initial_largest_opening: float = 0.0, **kwargs):
         if not cracks:
             raise ValueError("CrackedSwellingProblem needs at least one crack; use "
                              "SwellingProblem for a gel without cracks")
@@ -107,6 +110,10 @@ class CrackedSwellingProblem(SwellingProblem):
         self.cohesive_law = cohesive_law
         self.crack_fluid = crack_fluid or CrackFluid()
         self._interface_degree = interface_quadrature_degree
+        if not initial_largest_opening >= 0:
+            raise ValueError(f"initial_largest_opening must be >= 0, got "
+                             f"{initial_largest_opening}")
+        self.initial_largest_opening = float(initial_largest_opening)
         self._scalar_forms: dict = {}
         kwargs.setdefault("petsc_options_prefix", "cracked_swelling_")
         super().__init__(mesh, cell_tags, materials, environment, chemical_potential_facets,
@@ -120,7 +127,8 @@ class CrackedSwellingProblem(SwellingProblem):
         self.cut = xfem.compute_cut(self.mesh, self.cracks)
         self.enrichment = xfem.Enrichment(self.space, self.cut)
         self.opening_history = xfem.InterfaceHistory(self.enrichment, self._interface_degree,
-                                                     name="largest_opening")
+                                                     name="largest_opening",
+                                                     initial=self.initial_largest_opening)
         return self.space.space
 
     def _standard_fields(self, function):
@@ -211,7 +219,7 @@ class CrackedSwellingProblem(SwellingProblem):
 
     # -- state -----------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Stress-free start (u = 0, μ = μ₀), no jumps, μ_d = μ₀ on the cracks, κ = 0."""
+        """Stress-free start (u = 0, μ = μ₀), no jumps, μ_d = μ₀ on the cracks, κ initial."""
         super().reset()
         inactive = np.unique(np.concatenate([bc.dof_indices()[0] for bc in self.enrichment.bcs]))
         _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
@@ -219,7 +227,7 @@ class CrackedSwellingProblem(SwellingProblem):
         for f in (self.w, self.w_n):
             f.x.array[on_crack] = self.initial_chemical_potential
             f.x.scatter_forward()
-        self.opening_history.values[:] = 0.0
+        self.opening_history.values[:] = self.initial_largest_opening
         self.opening_history.sync()
 
     def accept(self) -> None:
@@ -242,6 +250,26 @@ class CrackedSwellingProblem(SwellingProblem):
     def _mass_dofs_held(self) -> np.ndarray:
         """μ on the bath facets and μ_d where it is held (mouths, or the whole crack)."""
         return np.concatenate([super()._mass_dofs_held(), self._held_crack_dofs])
+
+    def crack_profile(self) -> dict[str, np.ndarray]:
+        """Values at the Gauss points of all crack segments (gathered on every rank).
+
+        Returns:
+            ``points`` (n, 2) reference positions, ``crack`` (n,) index of the crack,
+            ``opening`` u_n [mm], ``crack_potential`` μ_d [MPa] and ``largest_opening`` κ [mm].
+        """
+        h = self.opening_history
+        cut = self.enrichment.cut
+        owned = cut.segment_cell < self.mesh.topology.index_map(2).size_local
+        local = {
+            "points": h.quadrature_points().reshape(-1, 2),
+            "crack": np.repeat(cut.segment_crack[owned], len(h.points)).astype(float),
+            "opening": self.normal_opening_at_points().ravel(),
+            "crack_potential": h.evaluate(self.w, CRACK_POTENTIAL)[:, :, 0].ravel(),
+            "largest_opening": h.values.ravel(),
+        }
+        gathered = self.mesh.comm.allgather(local)
+        return {name: np.concatenate([g[name] for g in gathered]) for name in local}
 
     def min_fluid_fraction(self) -> float:
         """The minimum of J − n_s0 at the quadrature points of the cells away from the cracks.

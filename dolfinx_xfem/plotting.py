@@ -60,8 +60,11 @@ def gather_deformed_grid(mesh, displacement, scalars: Mapping[str, ufl.core.expr
 
 def render_field(grid, name: str, filename: str | pathlib.Path, *, title: str, unit: str,
                  cmap: str = "viridis", clim: Sequence[float] | None = None,
-                 outline=None) -> pathlib.Path:
-    """Render point field ``name`` of ``grid`` to a PNG, seen from +z, off screen."""
+                 outline=None, view: Sequence[float] | None = None) -> pathlib.Path:
+    """Render point field ``name`` of ``grid`` to a PNG, seen from +z, off screen.
+
+    ``view = (x, y, half_height)`` zooms on a window centred at (x, y).
+    """
     if not os.environ.get("DISPLAY"):
         # Without a display VTK tries X first, warns and falls back; go to EGL directly.
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -76,6 +79,11 @@ def render_field(grid, name: str, filename: str | pathlib.Path, *, title: str, u
         plotter.add_mesh(outline, color="black", line_width=1, style="wireframe")
     plotter.view_xy()
     plotter.enable_parallel_projection()
+    if view is not None:
+        x, y, half_height = view
+        plotter.camera.focal_point = (x, y, 0.0)
+        plotter.camera.position = (x, y, 10.0 * half_height)
+        plotter.camera.parallel_scale = half_height
     plotter.add_text(title, font_size=12)
     filename = pathlib.Path(filename)
     plotter.screenshot(str(filename))

@@ -8,6 +8,7 @@ import pytest
 
 MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydrogel",
            "dolfinx_xfem.physics.cohesive", "dolfinx_xfem.physics.crack_flow",
+           "dolfinx_xfem.physics.crack_faces", "dolfinx_xfem.cracked_swelling",
            "dolfinx_xfem.materials", "dolfinx_xfem.swelling", "dolfinx_xfem.time_stepping",
            "dolfinx_xfem.meshes", "dolfinx_xfem.bead", "dolfinx_xfem.output",
            "dolfinx_xfem.plotting", "dolfinx_xfem.parameters", "dolfinx_xfem.cli",

@@ -15,7 +15,12 @@ from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, sna
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form
 from dolfinx_xfem.xfem.history import InterfaceHistory
-from dolfinx_xfem.xfem.output import SplitVTXWriter, create_split_grid, plot_crack_paths
+from dolfinx_xfem.xfem.output import (
+    SplitVTXWriter,
+    create_split_grid,
+    gather_split_grid,
+    plot_crack_paths,
+)
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_functionspace
 
 __all__ = [
@@ -30,6 +35,7 @@ __all__ = [
     "create_enriched_functionspace",
     "create_split_grid",
     "form",
+    "gather_split_grid",
     "plot_crack_paths",
     "snap_tips_to_edges",
 ]

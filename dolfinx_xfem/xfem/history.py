@@ -83,26 +83,31 @@ class InterfaceHistory:
         n = np.stack([-t[:, 1], t[:, 0]], axis=1)
         return n / np.linalg.norm(n, axis=1)[:, None]
 
-    def evaluate_jump(self, w, field: int) -> np.ndarray:
-        """(segments, points, block size) jump [[f]] = Σ φ_i f̃_i of ``field`` at the points."""
-        enrichment = self.enrichment
-        space = enrichment.space
-        W = space.space
-        mesh = W.mesh
-        V, _ = space.collapsed(field)
-        _, enr = space.collapsed(space.enriched_subspace(field))
+    def evaluate(self, w, subspace: int) -> np.ndarray:
+        """(segments, points, block size) values Σ φ_i f_i of a sub-space's field at the points.
+
+        For a crack field (μ_d) that is its value on the crack; for the enriched copy of a
+        field it is the jump (see :meth:`evaluate_jump`).
+        """
+        space = self.enrichment.space
+        mesh = space.space.mesh
+        V, dofs = space.collapsed(subspace)
         bs = V.dofmap.index_map_bs
         element = V.ufl_element()
         scalar = element.sub_elements[0] if element.block_size > 1 else element
-        values = w.x.array[enr].reshape(-1, bs)
+        values = w.x.array[dofs].reshape(-1, bs)
         geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
         points = self.quadrature_points()
         out = np.zeros((len(self.segments), len(self.points), bs))
-        for s, cell in enumerate(enrichment.interface_cells):
+        for s, cell in enumerate(self.enrichment.interface_cells):
             X = reference_coordinates(geometry[cell], points[s])
             phi = scalar.basix_element.tabulate(0, X)[0, :, :, 0]
             out[s] = phi @ values[V.dofmap.list[cell]]
         return out
+
+    def evaluate_jump(self, w, field: int) -> np.ndarray:
+        """(segments, points, block size) jump [[f]] = Σ φ_i f̃_i of ``field`` at the points."""
+        return self.evaluate(w, self.enrichment.space.enriched_subspace(field))
 
     def evaluate_average_gradient(self, w, field: int) -> np.ndarray:
         """(segments, points, bs, 2) gradient of the mean ⟨f⟩ = ½(f⁺ + f⁻) at the points.

@@ -20,11 +20,15 @@ dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
-__all__ = ["SplitVTXWriter", "create_split_grid", "plot_crack_paths"]
+__all__ = ["SplitVTXWriter", "create_split_grid", "gather_split_grid", "plot_crack_paths"]
 
 
 def create_split_grid(enrichment: Enrichment, w, field: int = 0):
     """Triangles of the split mesh and the total field of ``field`` at their vertices.
+
+    The values are those of the P1 interpolant of each side's field (the vertex values of the
+    parent cell, with that side's enrichment), so that the picture is continuous wherever the
+    field is, also along the edge that holds a crack tip, for P2 fields too.
 
     Returns:
         ``(points (n, 2), triangles (m, 3), values (n, block size))`` for this rank's owned
@@ -43,9 +47,6 @@ def create_split_grid(enrichment: Enrichment, w, field: int = 0):
         _, enr_map = space.collapsed(space.enriched_subspace(field))
         values_enr = w.x.array[enr_map].reshape(-1, bs)
         slot = space.enriched.index(field)
-    element = V.ufl_element()
-    scalar = element.sub_elements[0] if element.block_size > 1 else element
-    basix_element = scalar.basix_element
     geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:num_owned, :, :2]
 
     plain = np.setdiff1d(np.arange(num_owned), enrichment.xfem_cells)
@@ -54,15 +55,42 @@ def create_split_grid(enrichment: Enrichment, w, field: int = 0):
     for k, cell in enumerate(enrichment.xfem_cells):
         for (tri, _), X, shift in zip(enrichment.pieces[k], enrichment.reference_pieces[k],
                                       enrichment.shifts[k], strict=True):
-            phi = basix_element.tabulate(0, X)[0, :, :, 0]  # (3 vertices, nodes)
-            total = values_std[dofmap[cell]]
+            # P1 basis at the piece's vertices; Lagrange dofs list the cell's vertices first
+            phi = np.column_stack([1.0 - X[:, 0] - X[:, 1], X[:, 0], X[:, 1]])
+            vertices = dofmap[cell, :3]
+            total = values_std[vertices]
             if values_enr is not None:
-                total = total + shift[slot][:, None] * values_enr[dofmap[cell]]
+                total = total + shift[slot][:3, None] * values_enr[vertices]
             points.append(tri)
             values.append(phi @ total)
     points = np.concatenate(points)
     triangles = np.arange(len(points)).reshape(-1, 3)
     return points, triangles, np.concatenate(values)
+
+
+def gather_split_grid(enrichment: Enrichment, w, displacement_field: int,
+                      scalars: dict[str, int]):
+    """A pyvista grid of the deformed split mesh with scalar fields, on rank 0 (None elsewhere).
+
+    The points are X + u of the total displacement (field ``displacement_field``), so the
+    cracks show open; ``scalars`` maps a name to a scalar field of the enriched space.
+    """
+    import pyvista
+
+    comm = enrichment.space.space.mesh.comm
+    points, triangles, u = create_split_grid(enrichment, w, displacement_field)
+    values = {name: create_split_grid(enrichment, w, field)[2][:, 0]
+              for name, field in scalars.items()}
+    parts = comm.gather((points + u, len(triangles), values), root=0)
+    if comm.rank != 0:
+        return None
+    x = np.concatenate([p[0] for p in parts])
+    cells = np.arange(len(x)).reshape(-1, 3)
+    faces = np.hstack([np.full((len(cells), 1), 3), cells]).ravel()
+    grid = pyvista.PolyData(np.column_stack([x, np.zeros(len(x))]), faces)
+    for name in scalars:
+        grid.point_data[name] = np.concatenate([p[2][name] for p in parts])
+    return grid
 
 
 def plot_crack_paths(cut, filename: str | pathlib.Path, mesh=None, title: str = "crack paths"):

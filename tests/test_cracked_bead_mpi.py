@@ -1,0 +1,33 @@
+"""The cracked bead (ELP model) on 1 and 2 MPI ranks gives the same crack history."""
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+HERE = pathlib.Path(__file__).parent
+MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
+
+
+def run(ranks: int) -> dict:
+    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", str(ranks),
+                             sys.executable, str(HERE / "cracked_bead_script.py")],
+                            capture_output=True, text=True, timeout=600, cwd=HERE)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.mpi
+def test_cracked_bead_same_on_1_and_2_ranks():
+    serial, parallel = run(1), run(2)
+    a, b = np.array(serial["rows"]), np.array(parallel["rows"])
+    print(f"\n1 rank, last step: {a[-1]}\n2 ranks, last step: {b[-1]}\n"
+          f"max rel. difference per column: {np.max(np.abs(b - a) / np.abs(a).max(axis=0), 0)}")
+    assert serial["points"] == parallel["points"]
+    assert a.shape == b.shape, "the runs took different steps"
+    assert a[-1, 1] > 0, "the crack must be open by the end"
+    scale = np.abs(a[:, 1:]).max(axis=0)
+    assert np.all(np.abs(b[:, 1:] - a[:, 1:]) <= 1e-8 * scale)
