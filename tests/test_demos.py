@@ -1,5 +1,6 @@
 """The demos run (serial, and the XFEM plate under MPI) and write their pictures."""
 
+import csv
 import pathlib
 import subprocess
 import sys
@@ -21,3 +22,21 @@ def test_xfem_plate_demo(tmp_path, ranks):
     assert (tmp_path / "results" / "plate" / "plate_split.bp").exists()
     for name in ("plate_opened.png", "crack_path.png"):
         assert (tmp_path / "results" / "plate" / name).stat().st_size > 10_000
+
+
+def test_cracked_bead_demo(tmp_path):
+    """The bead with its initial crack, coarse and short: the crack opens and takes in fluid."""
+    command = [sys.executable, str(DEMOS / "demo_cracked_bead.py"), "--quick", "--end-time",
+               "2"]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "results" / "cracked_bead"
+    with open(out / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[-1]["time"]) == pytest.approx(2.0)
+    assert float(rows[-1]["mean_opening"]) > 1e-3  # mm: open by t = 2 s
+    assert float(rows[-1]["crack_fluid_volume"]) > 0
+    assert (out / "cracked_bead.bp").exists()
+    assert len((out / "profiles.csv").read_text().splitlines()) > 10
+    for name in ("crack_profiles.png", "cracked_bead_history.png", "crack_mu_t02p000.png"):
+        assert (out / name).stat().st_size > 10_000
