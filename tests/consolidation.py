@@ -48,8 +48,21 @@ def equilibrium_strain(material: dx.Material, environment: dx.Environment, mu: f
 
 
 def series_top_displacement(t, delta: float, aggregate_modulus: float, c_v: float,
-                            height: float, terms: int = 400) -> np.ndarray:
-    """u_top(t) = (δ L / H_a)(1 − Σ_m 2/M² exp(−M² c_v t / L²)), M = (2m + 1)π/2."""
-    M = (2 * np.arange(terms) + 1) * np.pi / 2  # noqa: N806
+                            height: float, terms: int = 400,
+                            biot: float | None = None) -> np.ndarray:
+    """u_top(t) = (δ L / H_a)(1 − Σ_m c_m exp(−λ_m² c_v t / L²)) of a column drained at the top.
+
+    Drained means the excess potential vanishes at the top (Terzaghi): λ_m = (2m + 1)π/2 and
+    c_m = 2/λ_m². With a finite exchange −k ∂u/∂y = C_L u at the top (a Robin condition, Biot
+    number Bi = C_L L / k), λ_m tan λ_m = Bi and c_m = 2 sin²λ_m / (λ_m (λ_m + sin λ_m cos λ_m)).
+    """
+    if biot is None:
+        M = (2 * np.arange(terms) + 1) * np.pi / 2  # noqa: N806
+        weights = 2.0 / M**2
+    else:
+        M = np.array([brentq(lambda x: x * np.tan(x) - biot, m * np.pi + 1e-12,  # noqa: N806
+                             m * np.pi + np.pi / 2 - 1e-12, xtol=1e-15)
+                      for m in range(terms)])
+        weights = 2 * np.sin(M) ** 2 / (M * (M + np.sin(M) * np.cos(M)))
     decay = np.exp(-np.outer(np.atleast_1d(t), M**2) * c_v / height**2)
-    return delta * height / aggregate_modulus * (1.0 - decay @ (2.0 / M**2))
+    return delta * height / aggregate_modulus * (1.0 - decay @ weights)

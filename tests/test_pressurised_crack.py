@@ -12,7 +12,9 @@ potential and expels its fluid into the crack; each face recedes by
 (P L_i / H_a)(1 − Σ_m 2/M² exp(−M² c_v t / L_i²)). So the opening is the sum over the halves,
 and the fluid that leaks off the gel into the crack is the crack's growth in volume. This tests
 the crack traction with the fluid pressure (eq. 9), the enriched μ and the face exchange with
-the continuity penalty, against an analytic solution.
+the continuity penalty, against an analytic solution. With a finite leak-off coefficient C_L
+instead, the faces drain through q = C_L (μ^± − μ_d): each half is the same column with a Robin
+condition at the face (Biot number C_L L_i / k), whose series is in tests/consolidation.py.
 """
 
 import dolfinx_xfem as dx
@@ -32,7 +34,7 @@ MATERIAL = dx.Material(shear_modulus=1.0)
 ENVIRONMENT = dx.Environment()
 
 
-def cracked_column(ny: int) -> CrackedSwellingProblem:
+def cracked_column(ny: int, leak_off: float | None = None) -> CrackedSwellingProblem:
     mesh = dolfinx.mesh.create_rectangle(MPI.COMM_WORLD, [[0.0, 0.0], [WIDTH, HEIGHT]], [2, ny])
     cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
     cell_tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
@@ -44,12 +46,15 @@ def cracked_column(ny: int) -> CrackedSwellingProblem:
     return CrackedSwellingProblem(
         mesh, cell_tags, {1: MATERIAL}, ENVIRONMENT, np.zeros(0, dtype=np.int32),
         [dx.DisplacementConstraint(0, 1, sides), dx.DisplacementConstraint(1, 1, ends)],
-        cracks=[crack], crack_fluid=CrackFluid(held_at_bath=True))
+        cracks=[crack], crack_fluid=CrackFluid(held_at_bath=True, leak_off=leak_off))
 
 
-def test_pressurised_crack_leaks_off_as_terzaghi():
+@pytest.mark.parametrize("biot", [None, 2.0])
+def test_pressurised_crack_leaks_off_as_terzaghi(biot):
     mu0, aggregate_modulus, c_v = linearised_column(MATERIAL, ENVIRONMENT)
-    problem = cracked_column(ny=200)
+    k = MATERIAL.permeability
+    # Bi = C_L L / k for the mean half length L = 1
+    problem = cracked_column(ny=200, leak_off=None if biot is None else biot * k / 1.0)
     assert problem.initial_chemical_potential == pytest.approx(mu0, rel=1e-12)
     pressure = 1e-3 * abs(mu0)
     problem.crack_osmotic_pressure.value = -mu0 + pressure  # p_d = μ₀ + π_d = P
@@ -58,7 +63,8 @@ def test_pressurised_crack_leaks_off_as_terzaghi():
     time_scale = max(lengths) ** 2 / c_v
     # Geometric steps growing by 2 %, as in the column test (backward-Euler lag a few 1e-3).
     t, dt, rows = 0.0, 1e-5 * time_scale, []
-    while t < 0.7 * time_scale:
+    end = 0.7 * time_scale if biot is None else 2.0 * time_scale  # to U ≈ 0.85 and 0.9
+    while t < end:
         result = problem.solve_step(dt)
         assert result.accepted, result.reason
         problem.accept()
@@ -68,15 +74,16 @@ def test_pressurised_crack_leaks_off_as_terzaghi():
                      gel0 - problem.gel_fluid_volume(), problem.leak_off_rate()))
     times, opening, crack_volume, expelled, _ = np.array(rows).T
 
-    series = sum(series_top_displacement(times, pressure, aggregate_modulus, c_v, L)
-                 for L in lengths)
+    series = sum(series_top_displacement(
+        times, pressure, aggregate_modulus, c_v, L,
+        biot=None if biot is None else biot * L / 1.0) for L in lengths)
     final = pressure * sum(lengths) / aggregate_modulus
     errors = []
     for target in np.arange(0.1, 0.85, 0.1):
         i = int(np.argmin(np.abs(series / final - target)))
         errors.append(opening[i] / series[i] - 1)
-        print(f"U = {series[i] / final:.3f}  t = {times[i]:8.4f} s  opening {opening[i]:.6e}  "
-              f"Terzaghi {series[i]:.6e}  rel. error {errors[-1]:+.2e}")
+        print(f"Bi = {biot}: U = {series[i] / final:.3f}  t = {times[i]:8.4f} s  opening "
+              f"{opening[i]:.6e}  series {series[i]:.6e}  rel. error {errors[-1]:+.2e}")
     # Fluid: what leaves the gel is what the crack holds (the crack is w wide).
     balance = np.max(np.abs(crack_volume - expelled)) / np.max(crack_volume)
     print(f"{len(rows)} steps; max |crack volume − fluid expelled| / crack volume = "
