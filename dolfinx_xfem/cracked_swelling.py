@@ -46,6 +46,7 @@ from petsc4py import PETSc
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 __all__ = ["CrackFluid", "CrackedSwellingProblem"]
@@ -129,13 +130,13 @@ class CrackedSwellingProblem(SwellingProblem):
         self.opening_history = xfem.InterfaceHistory(self.enrichment, self._interface_degree,
                                                      name="largest_opening",
                                                      initial=self.initial_largest_opening)
+        self.crack_osmotic_pressure = fem.Constant(
+            self.mesh, PETSc.ScalarType(self.crack_fluid.osmotic_pressure))
+        """π_d [MPa], a Constant: set its ``value`` to change the crack fluid."""
         return self.space.space
 
     def _standard_fields(self, function):
         return self.space.split(function)[0]
-
-    def _jumps(self, function):
-        return self.space.split(function)[1]
 
     def _create_bcs(self, mu_facets, constraints) -> list:
         bcs = super()._create_bcs(mu_facets, constraints)
@@ -174,8 +175,6 @@ class CrackedSwellingProblem(SwellingProblem):
         N = ufl.FacetNormal(self.mesh)
         ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
         fluid = self.crack_fluid
-        self.crack_osmotic_pressure = fem.Constant(self.mesh,
-                                                   PETSc.ScalarType(fluid.osmotic_pressure))
         # In the interface form u is the mean of the faces, so F is the mean of theirs.
         F = hydrogel.deformation_gradient(u)
         F_n = hydrogel.deformation_gradient(u_n)
@@ -216,6 +215,18 @@ class CrackedSwellingProblem(SwellingProblem):
         jacobian = xfem.form(self.jacobian, self.enrichment,
                              interface=ufl.derivative(interface, self.w), histories=histories)
         return residual, jacobian
+
+    def _create_solver(self) -> None:
+        """SNES as for the plain gel, with a Jacobian matrix that stores no structural zeros."""
+        super()._create_solver()
+        matrix = xfem.create_matrix(self.enrichment)
+        matrix.setOptionsPrefix(self.problem.A.getOptionsPrefix())
+        self.snes.setJacobian(fem_petsc.assemble_jacobian, matrix, None, kargs={
+            "u": self.problem.u, "jacobian": self.problem.J, "preconditioner": None,
+            "bcs": self.bcs})
+        # NonlinearProblem has no setter for its matrix; keep it consistent with the solver's.
+        self.problem.A.destroy()
+        self.problem._A = matrix
 
     # -- state -----------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -297,6 +308,11 @@ class CrackedSwellingProblem(SwellingProblem):
     def crack_fluid_volume(self) -> float:
         """∫_Γ₀ [[u]]·(J F⁻ᵀN) dΓ₀: the fluid held in the cracks [mm² per mm of thickness]."""
         return self._assemble("crack_fluid_volume", interface=self._stored_fluid)
+
+    def crack_opening_area(self) -> float:
+        """∫_Γ₀ [[u]]·N dΓ₀: the area the crack faces have opened, to first order [mm²]."""
+        jump = self.space.split(self.w)[1][DISPLACEMENT]
+        return self._assemble("opening_area", interface=ufl.dot(jump, ufl.FacetNormal(self.mesh)))
 
     def crack_length(self) -> float:
         """∫_Γ₀ dΓ₀, the reference length of all cracks [mm]."""

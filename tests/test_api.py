@@ -15,6 +15,7 @@ MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydroge
            "dolfinx_xfem.logging_utils", "dolfinx_xfem.xfem", "dolfinx_xfem.xfem.crack",
            "dolfinx_xfem.xfem.cut", "dolfinx_xfem.xfem.spaces", "dolfinx_xfem.xfem.enrichment",
            "dolfinx_xfem.xfem.kernels", "dolfinx_xfem.xfem.forms", "dolfinx_xfem.xfem.history",
+           "dolfinx_xfem.xfem.matrices",
            "dolfinx_xfem.xfem.output"]
 
 

@@ -68,9 +68,7 @@ def solve_xfem(study, steps):
         result = problem.solve_step(dt)
         assert result.accepted, result.reason
         problem.accept()
-    N = ufl.FacetNormal(problem.mesh)
-    jump = problem.space.split(problem.w)[1][0]
-    area = problem._assemble_interface(ufl.dot(jump, N))
+    area = problem.crack_opening_area()
     jump_u = problem.w.sub(problem.space.enriched_subspace(0)).collapse()
     # [[u]] = u⁺ − u⁻ with Ω⁺ on the left of the crack, which runs inwards (towards −DIRECTION)
     openings = evaluate(jump_u, np.outer(PROBE_RADII, DIRECTION)) @ -NORMAL

@@ -15,6 +15,7 @@ from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, sna
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import form
 from dolfinx_xfem.xfem.history import InterfaceHistory
+from dolfinx_xfem.xfem.matrices import create_matrix
 from dolfinx_xfem.xfem.output import (
     SplitVTXWriter,
     create_split_grid,
@@ -33,6 +34,7 @@ __all__ = [
     "SplitVTXWriter",
     "compute_cut",
     "create_enriched_functionspace",
+    "create_matrix",
     "create_split_grid",
     "form",
     "gather_split_grid",

@@ -1,0 +1,77 @@
+"""PETSc matrices for operators on an enriched space, without the structural zeros.
+
+dolfinx sizes a matrix by every cell's full element: on an enriched space each cell couples all
+its standard and enriched dofs, although the enriched fields vanish outside the XFEM cells and
+crack fields live on the cracks. For the swelling bead with one crack that stores 4.6 times the
+non-zeros that can ever be non-zero, and a direct solver factorises them all.
+:func:`create_matrix` gives a matrix whose pattern holds, per cell, only what can be non-zero:
+
+* cells away from the cracks: the standard fields (not the crack fields) with each other;
+* XFEM cells: all the cell's dofs;
+* the diagonal of every dof (Dirichlet rows, fixed enriched dofs).
+
+Assembling into it needs ``MAT_IGNORE_ZERO_ENTRIES`` (set here): dolfinx inserts the whole
+element matrix of a plain cell, whose enriched blocks are exact zeros.
+"""
+
+from __future__ import annotations
+
+from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.xfem.enrichment import Enrichment
+
+import numpy as np
+from petsc4py import PETSc
+
+dolfinx = import_dolfinx()
+
+__all__ = ["create_matrix"]
+
+
+def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
+    """(cells, dofs) of the given sub-spaces, in the numbering of the enriched space."""
+    blocks = []
+    for field in fields:
+        V, to_parent = space.collapsed(field)
+        bs = V.dofmap.index_map_bs
+        nodes = V.dofmap.list[cells]
+        collapsed = (nodes[:, :, None] * bs + np.arange(bs)).reshape(len(cells), -1)
+        blocks.append(to_parent[collapsed])
+    return np.hstack(blocks).astype(np.int32)
+
+
+def create_matrix(enrichment: Enrichment) -> PETSc.Mat:
+    """An AIJ matrix for bilinear forms on ``enrichment``'s space, with the pruned pattern.
+
+    Rebuild it when the crack state changes (a new enrichment).
+    """
+    space = enrichment.space
+    W = space.space
+    mesh = W.mesh
+    if W.dofmap.index_map_bs != 1:
+        raise NotImplementedError("create_matrix expects a mixed (unblocked) enriched space")
+    num_cells = mesh.topology.index_map(2).size_local + mesh.topology.index_map(2).num_ghosts
+    xfem = enrichment.xfem_cell_marker[:num_cells]
+    plain_cells = np.nonzero(~xfem)[0].astype(np.int32)
+    xfem_cells = np.nonzero(xfem)[0].astype(np.int32)
+    standard = [f for f in range(space.num_fields) if f not in space.crack_fields]
+    imap = W.dofmap.index_map
+    blocks = list(_cell_dofs(space, standard, plain_cells)) + [
+        W.dofmap.cell_dofs(cell).astype(np.int32) for cell in xfem_cells]
+    diagonal = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+    pattern = dolfinx.cpp.la.SparsityPattern(mesh.comm, [imap, imap], [1, 1])
+    for dofs in blocks:
+        pattern.insert(dofs, dofs)
+    pattern.insert_diagonal(diagonal)
+    pattern.finalize()
+    A = dolfinx.cpp.la.petsc.create_matrix(mesh.comm, pattern)
+    # Fill the whole pattern once, so that it stays the matrix's structure: AIJ assembly drops
+    # preallocated entries that were never set, and zeros are ignored from here on; a pattern
+    # that changed from one Newton iteration to the next would defeat the solver's analysis.
+    for dofs in blocks:
+        A.setValuesLocal(dofs, dofs, np.zeros((len(dofs), len(dofs))),
+                         addv=PETSc.InsertMode.ADD_VALUES)
+    for d in diagonal:
+        A.setValueLocal(d, d, 0.0, addv=PETSc.InsertMode.ADD_VALUES)
+    A.assemble()
+    A.setOption(PETSc.Mat.Option.IGNORE_ZERO_ENTRIES, True)
+    return A
