@@ -48,7 +48,7 @@ from mpi4py import MPI
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--quick", action="store_true",
-                    help="coarse mesh (0.02 mm in the shell): a minute's check")
+                    help="coarse mesh (0.02 mm in the shell): a 40 s check")
 parser.add_argument("--end-time", type=float, default=None, help="simulated time [s]")
 parser.add_argument("--output", default="results/cracked_bead", help="output folder")
 args = parser.parse_args()
