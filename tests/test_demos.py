@@ -24,10 +24,13 @@ def test_xfem_plate_demo(tmp_path, ranks):
         assert (tmp_path / "results" / "plate" / name).stat().st_size > 10_000
 
 
-def test_cracked_bead_demo(tmp_path):
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_cracked_bead_demo(tmp_path, ranks):
     """The bead with its initial crack, coarse and short: the crack opens and takes in fluid."""
     command = [sys.executable, str(DEMOS / "demo_cracked_bead.py"), "--quick", "--end-time",
                "2"]
+    if ranks > 1:
+        command = [str(MPIEXEC), "-n", str(ranks), *command]
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "results" / "cracked_bead"
