@@ -225,12 +225,15 @@ class BeadObservables:
         self.hoop_total = hoop_stress(problem, problem.total_stress())
         self._outer_length = problem.assemble_scalar(1.0 * ds_outer)
         self._shell_area = problem.assemble_scalar(1.0 * dx_shell)
+        dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 4})
+        self._area = problem.assemble_scalar(1.0 * dx)
         self._forms = {
+            "volume": fem.form(ufl.det(problem.deformation_gradient) * dx),
             "outer_radius": fem.form(ufl.sqrt(ufl.dot(x, x)) * ds_outer),
             "shell_hoop_effective_stress": fem.form(self.hoop_effective * dx_shell),
             "shell_hoop_total_stress": fem.form(self.hoop_total * dx_shell),
         }
-        self._scale = {"outer_radius": self._outer_length,
+        self._scale = {"volume": 1.0, "outer_radius": self._outer_length,
                        "shell_hoop_effective_stress": self._shell_area,
                        "shell_hoop_total_stress": self._shell_area}
         self._shell_cells = cell_tags.find(BEAD_CELL_TAGS["shell"])
@@ -241,7 +244,10 @@ class BeadObservables:
             ufl.det(problem.deformation_gradient), 4)
 
     def mean(self, name: str) -> float:
-        """Mean over the outer surface (radius) or over the shell's reference area (stresses)."""
+        """Mean over the outer surface (radius) or over the shell's reference area (stresses).
+
+        ``volume`` is the total ∫ J dΩ₀ instead.
+        """
         value = self.problem.mesh.comm.allreduce(fem.assemble_scalar(self._forms[name]), MPI.SUM)
         return value / self._scale[name]
 
@@ -265,6 +271,8 @@ class BeadObservables:
             "attempts": lambda r: r.attempts,
             "boundary_chemical_potential": lambda r: float(p.boundary_chemical_potential.value),
             "outer_radius": lambda r: self.mean("outer_radius"),
+            "swelling_area": lambda r: self.mean("volume") - self._area,
+            "fluid_uptake": lambda r: p.fluid_uptake,
             "min_jacobian": lambda r: self.min_jacobian(),
             "shell_hoop_effective_stress": lambda r: self.mean("shell_hoop_effective_stress"),
             "shell_hoop_total_stress": lambda r: self.mean("shell_hoop_total_stress"),

@@ -58,6 +58,11 @@ def test_history_records_swelling(cli_run):
     assert np.all(np.diff(radius) > 0)  # the bead takes up fluid and grows throughout
     assert rows[-1]["boundary_chemical_potential"] == 0.0
     assert rows[-1]["min_jacobian"] > 1.0
+    # The fluid taken up through the surface (its consistent flux) is the gain in area.
+    uptake = np.array([r["fluid_uptake"] for r in rows])
+    gain = np.array([r["swelling_area"] for r in rows])
+    print(f"\nmax |uptake / area gain - 1| = {np.max(np.abs(uptake[1:] / gain[1:] - 1)):.1e}")
+    np.testing.assert_allclose(uptake[1:], gain[1:], rtol=1e-8)
     # The stiff shell is stretched in hoop tension by the swelling interior.
     assert rows[-1]["shell_hoop_effective_stress"] > 0.1
 
