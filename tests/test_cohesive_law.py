@@ -49,7 +49,15 @@ def test_unloading_and_reloading_follow_the_secant_and_store_no_energy():
 
 
 def test_contact_penalty_and_history_update():
-    assert t_n(-1e-4, 0.003) == pytest.approx(LAW.contact_stiffness * -1e-4)
+    k, delta = LAW.contact_stiffness, LAW.contact_smoothing
+    assert t_n(-1e-4, 0.003) == pytest.approx(k * (-1e-4 + delta / 2), rel=1e-14)
+    assert t_n(-0.5 * delta, 0.003) == pytest.approx(-k * delta / 8, rel=1e-14)
+    # C¹ where the penalty sets in (u = −δ) and at contact (u = 0, no cohesion left at κ ≫ G_c/τ)
+    h = 1e-3 * delta
+    for u in (-delta, 0.0):
+        left, mid, right = t_n(u - h, 1.0), t_n(u, 1.0), t_n(u + h, 1.0)
+        assert abs(right - left) <= 2.01 * k * h  # continuous: no jump beyond the slope k
+        assert (mid - left) / h == pytest.approx((right - mid) / h, rel=1e-2, abs=1e-3 * k)
     assert float(LAW.updated_history(ufl.as_ufl(0.002), ufl.as_ufl(0.001))) == 0.002
     assert float(LAW.updated_history(ufl.as_ufl(0.0005), ufl.as_ufl(0.001))) == 0.001
 

@@ -11,7 +11,10 @@ On loading (u_n = κ* ≥ κ₀) this is eq. 14, shifted by κ₀; unloading and
 secant to the origin **[choice]**. κ₀ (``initial_opening``) makes the law start finite: a
 freshly inserted crack is stiff (τ_ult/κ₀) rather than rigid, up to the opening κ₀ where it
 transmits τ_ult; G_c' is chosen so that ∫₀^∞ t_n du_n = G_c exactly. Closing (u_n < 0) is
-resisted by a penalty (``contact_stiffness``) **[choice]**, and shear by
+resisted by a penalty (``contact_stiffness`` k_c) **[choice]** that sets in smoothly over the
+first ``contact_smoothing`` δ_c of interpenetration, t_n = −k_c u_n²/(2δ_c) for −δ_c ≤ u_n < 0
+and k_c (u_n + δ_c/2) beyond: the traction and its slope are continuous at contact, which keeps
+Newton from cycling between open and closed points of a crack without cohesion. Shear is resisted by
 t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**.
 """
 
@@ -38,13 +41,16 @@ class CohesiveLaw:
     """Penalty stiffness against interpenetration [MPa/mm]."""
     initial_opening: float = 1.0e-5
     """κ₀, opening at which a fresh crack transmits τ_ult [mm]; ≪ G_c/τ_ult."""
+    contact_smoothing: float = 1.0e-6
+    """δ_c, interpenetration over which the contact penalty sets in [mm]."""
 
     def __post_init__(self):
         check_fields(self, {"ultimate_strength": {"low": 0.0},
                             "fracture_toughness": {"low": 0.0},
                             "shear_stiffness": {"low": 0.0, "low_open": False},
                             "contact_stiffness": {"low": 0.0},
-                            "initial_opening": {"low": 0.0}})
+                            "initial_opening": {"low": 0.0},
+                            "contact_smoothing": {"low": 0.0}})
         if self.initial_opening * self.ultimate_strength >= self.fracture_toughness:
             raise ValueError(
                 f"CohesiveLaw.initial_opening = {self.initial_opening} mm must be far below "
@@ -68,7 +74,10 @@ class CohesiveLaw:
         """t_n for the normal opening u_n = [[u]]·n and history κ [MPa]."""
         kappa_star = self.effective_history(opening, kappa)
         cohesive = self.envelope(kappa_star) * opening / kappa_star
-        return ufl.conditional(ufl.ge(opening, 0.0), cohesive, self.contact_stiffness * opening)
+        k, delta = self.contact_stiffness, self.contact_smoothing
+        contact = ufl.conditional(ufl.ge(opening, -delta), -k * opening**2 / (2 * delta),
+                                  k * (opening + delta / 2))
+        return ufl.conditional(ufl.ge(opening, 0.0), cohesive, contact)
 
     def shear_traction(self, slip, opening, kappa):
         """t_s for the tangential jump u_s = [[u]]·s [MPa]."""
