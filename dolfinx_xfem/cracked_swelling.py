@@ -11,7 +11,8 @@ potential μ jump across the cracks, and every crack carries its own chemical po
   :mod:`dolfinx_xfem.physics.crack_flow`), with the fluid stored in the opening;
 * exchange with the faces: continuity μ^± = μ_d by a penalty c = α k/h (default), or a finite
   leak-off coefficient C_L;
-* μ_d = μ_ex where a crack meets the bath (its mouth).
+* μ_d = μ_ex where a crack meets the bath (its mouth); a crack that ends on a wall that is
+  not in contact with the bath is sealed there.
 
 The residual, per reference length on Γ₀ and multiplied by Δt in the mass rows like the bulk's:
 
@@ -161,7 +162,7 @@ class CrackedSwellingProblem(SwellingProblem):
             _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
             held = np.setdiff1d(crack_dofs, inactive).astype(np.int32)
         else:
-            held = self.enrichment.mouth_dofs(CRACK_POTENTIAL)
+            held = self.enrichment.mouth_dofs(CRACK_POTENTIAL, mu_facets)
         bcs.append(fem.dirichletbc(bath, held, W.sub(CRACK_POTENTIAL)))
         self._held_crack_dofs = held
         return bcs

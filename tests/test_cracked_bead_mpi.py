@@ -1,4 +1,8 @@
-"""The cracked bead (ELP model) on 1 and 2 MPI ranks gives the same crack history."""
+"""The cracked gel (ELP model) on 1 and 2 MPI ranks gives the same crack history.
+
+The bead with its initial crack (which opens; the crack lies on one rank), and a square whose
+crack crosses the partition (held shut by the crack fluid's suction).
+"""
 
 import json
 import pathlib
@@ -12,9 +16,9 @@ HERE = pathlib.Path(__file__).parent
 MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
 
 
-def run(ranks: int) -> dict:
+def run(ranks: int, script: str = "cracked_bead_script.py") -> dict:
     result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", str(ranks),
-                             sys.executable, str(HERE / "cracked_bead_script.py")],
+                             sys.executable, str(HERE / script)],
                             capture_output=True, text=True, timeout=600, cwd=HERE)
     assert result.returncode == 0, result.stderr[-3000:]
     return json.loads(result.stdout.strip().splitlines()[-1])
@@ -30,4 +34,16 @@ def test_cracked_bead_same_on_1_and_2_ranks():
     assert a.shape == b.shape, "the runs took different steps"
     assert a[-1, 1] > 0, "the crack must be open by the end"
     scale = np.abs(a[:, 1:]).max(axis=0)
+    assert np.all(np.abs(b[:, 1:] - a[:, 1:]) <= 1e-8 * scale)
+
+
+@pytest.mark.mpi
+def test_crack_across_the_partition_same_on_1_and_2_ranks():
+    serial, parallel = run(1, "cracked_square_script.py"), run(2, "cracked_square_script.py")
+    assert min(parallel["segments_per_rank"]) > 0, "the crack must cross the partition"
+    a, b = np.array(serial["rows"]), np.array(parallel["rows"])
+    assert a.shape == b.shape, "the runs took different steps"
+    scale = np.abs(a[:, 1:]).max(axis=0)
+    print(f"\nsegments per rank {parallel['segments_per_rank']}; last step {a[-1]}; max rel. "
+          f"difference per column: {np.max(np.abs(b - a) / np.abs(a).max(axis=0), 0)}")
     assert np.all(np.abs(b[:, 1:] - a[:, 1:]) <= 1e-8 * scale)

@@ -12,9 +12,11 @@ from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import numpy as np
+import scipy.sparse
 
 dolfinx = dx.import_dolfinx()
 from dolfinx import fem  # noqa: E402
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 
@@ -67,3 +69,31 @@ def test_cracked_gel_jacobian_is_consistent():
     rates = np.log2(np.array(remainders[:-1]) / np.array(remainders[1:]))
     print(f"|F(w+hd) - F(w)|: {first_order}\nTaylor remainders: {remainders}\nrates: {rates}")
     assert np.all(rates > 1.8)
+
+
+def test_pruned_matrix_equals_the_full_jacobian():
+    """xfem.create_matrix drops only entries that are always zero: same matrix as dolfinx's."""
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 8, 8)
+    cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
+    cell_tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
+    bath = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 1.0))
+    problem = CrackedSwellingProblem(
+        mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath, [],
+        cracks=[xfem.Crack([[0.43, 1.1], [0.55, 0.4]])], cohesive_law=CohesiveLaw())
+    problem.w.x.array[:] += 1e-3 * np.random.default_rng(1).standard_normal(
+        problem.w.x.array.size)
+    full = fem_petsc.assemble_matrix(problem.problem.J, bcs=problem.bcs)
+    full.assemble()
+    pruned = xfem.create_matrix(problem.enrichment)
+    pruned.zeroEntries()
+    fem_petsc.assemble_matrix(pruned, problem.problem.J, bcs=problem.bcs)
+    pruned.assemble()
+
+    def dense(A):
+        indptr, indices, values = A.getValuesCSR()
+        return scipy.sparse.csr_matrix((values, indices, indptr), shape=A.getSize()).toarray()
+
+    stored = (full.getInfo()["nz_used"], pruned.getInfo()["nz_used"])
+    print(f"\nstored entries: dolfinx {stored[0]:.0f}, pruned {stored[1]:.0f}")
+    assert stored[1] < 0.5 * stored[0]
+    np.testing.assert_array_equal(dense(pruned), dense(full))

@@ -10,7 +10,7 @@ Each half is then Terzaghi's problem (tests/consolidation.py): a face loaded by 
 the original chemical potential. Undrained at first, the gel carries P as excess chemical
 potential and expels its fluid into the crack; each face recedes by
 (P L_i / H_a)(1 − Σ_m 2/M² exp(−M² c_v t / L_i²)). So the opening is the sum over the halves,
-and the fluid that leaks off the gel into the crack is the crack's growth in volume. This tests
+and the fluid that the exchange law lets through the faces is what the gel loses. This tests
 the crack traction with the fluid pressure (eq. 9), the enriched μ and the face exchange with
 the continuity penalty, against an analytic solution. With a finite leak-off coefficient C_L
 instead, the faces drain through q = C_L (μ^± − μ_d): each half is the same column with a Robin
@@ -69,10 +69,10 @@ def test_pressurised_crack_leaks_off_as_terzaghi(biot):
         assert result.accepted, result.reason
         problem.accept()
         t += dt
+        rows.append((t, problem.mean_opening(), problem.crack_fluid_volume(),
+                     gel0 - problem.gel_fluid_volume(), dt * problem.leak_off_rate()))
         dt *= 1.02
-        rows.append((t, problem.mean_opening() * 1.0, problem.crack_fluid_volume(),
-                     gel0 - problem.gel_fluid_volume(), problem.leak_off_rate()))
-    times, opening, crack_volume, expelled, _ = np.array(rows).T
+    times, opening, crack_volume, expelled, leaked = np.array(rows).T
 
     series = sum(series_top_displacement(
         times, pressure, aggregate_modulus, c_v, L,
@@ -84,9 +84,11 @@ def test_pressurised_crack_leaks_off_as_terzaghi(biot):
         errors.append(opening[i] / series[i] - 1)
         print(f"Bi = {biot}: U = {series[i] / final:.3f}  t = {times[i]:8.4f} s  opening "
               f"{opening[i]:.6e}  series {series[i]:.6e}  rel. error {errors[-1]:+.2e}")
-    # Fluid: what leaves the gel is what the crack holds (the crack is w wide).
-    balance = np.max(np.abs(crack_volume - expelled)) / np.max(crack_volume)
-    print(f"{len(rows)} steps; max |crack volume − fluid expelled| / crack volume = "
+    # Fluid: what the exchange law let through the faces (Σ Δt ∫ q dΓ, backward Euler) is what
+    # the gel lost. (In this closed box the gel and the crack together keep their area by
+    # kinematics, so the crack's volume alone would say nothing about the exchange.)
+    balance = np.max(np.abs(np.cumsum(leaked) - expelled)) / np.max(expelled)
+    print(f"{len(rows)} steps; max |Σ leak-off − fluid expelled| / fluid expelled = "
           f"{balance:.1e}; crack volume / (opening × w) − 1 = "
           f"{crack_volume[-1] / (opening[-1] * WIDTH) - 1:.1e}")
     assert np.max(np.abs(errors)) < 0.02

@@ -13,8 +13,9 @@ freshly inserted crack is stiff (τ_ult/κ₀) rather than rigid, up to the open
 transmits τ_ult; G_c' is chosen so that ∫₀^∞ t_n du_n = G_c exactly. Closing (u_n < 0) is
 resisted by a penalty (``contact_stiffness`` k_c) **[choice]** that sets in smoothly over the
 first ``contact_smoothing`` δ_c of interpenetration, t_n = −k_c u_n²/(2δ_c) for −δ_c ≤ u_n < 0
-and k_c (u_n + δ_c/2) beyond: the traction and its slope are continuous at contact, which keeps
-Newton from cycling between open and closed points of a crack without cohesion. Shear is resisted by
+and k_c (u_n + δ_c/2) beyond: the traction is continuous at contact, and so is its slope where
+no cohesion is left, which keeps Newton from cycling between open and closed points of such a
+crack (a fresh crack's slope still jumps there, from 0 to τ_ult/κ₀). Shear is resisted by
 t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**.
 """
 

@@ -212,17 +212,24 @@ class Enrichment:
                                                self.active, self._node_side, self._dofmaps,
                                                strict=True)]])
 
-    def mouth_dofs(self, field: int) -> np.ndarray:
+    def mouth_dofs(self, field: int, boundary_facets: np.ndarray | None = None) -> np.ndarray:
         """Dofs of sub-space ``field`` on the boundary facets where a crack meets the boundary.
 
         A crack with a mouth on the outer surface is open to the bath there: hold its crack
         field (μ_d) at the bath value on these dofs (MODEL.md, "Crack laws").
+
+        Args:
+            field: the sub-space.
+            boundary_facets: consider only these exterior facets (local indices), e.g. those
+                in contact with the bath; a crack that ends on another wall is sealed there.
         """
         W = self.space.space
         mesh = W.mesh
         mesh.topology.create_connectivity(1, 2)
         mesh.topology.create_connectivity(1, 0)
         facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+        if boundary_facets is not None:
+            facets = np.intersect1d(facets, np.asarray(boundary_facets, dtype=np.int32))
         f2v = mesh.topology.connectivity(1, 0)
         vertex_x = mesh.geometry.x[:, :2]
         c2g = mesh.geometry.dofmaps[0]
