@@ -118,9 +118,14 @@ if comm.rank == 0:
                                 "largest_opening"])
 
 
+def at_profile_time(record) -> bool:
+    """Whether the step ends at one of the profile times (the loop lands on them)."""
+    return any(abs(record.time - t) < 1e-9 for t in profile_times)
+
+
 def record_profile(record) -> None:
     """Opening and μ_d along the crack (Gauss points, by reference radius) at chosen times."""
-    if not any(abs(record.time - t) < 1e-9 for t in profile_times):
+    if not at_profile_time(record):
         return
     p = problem.crack_profile()
     radius = np.linalg.norm(p["points"], axis=1)
@@ -146,7 +151,7 @@ window = (*(0.48 * direction), 0.06)
 
 def picture(record) -> None:
     """The opened crack, coloured by μ, at the chosen times."""
-    if not any(abs(record.time - t) < 1e-9 for t in profile_times):
+    if not at_profile_time(record):
         return
     grid = xfem.gather_split_grid(problem.enrichment, problem.w, 0, {"mu": 1})
     if comm.rank == 0:

@@ -157,15 +157,18 @@ class CrackedSwellingProblem(SwellingProblem):
                                        W.sub(u_jump).sub(c.component)))
         bcs += self.enrichment.bcs
         if self.crack_fluid.held_at_bath:
-            inactive = np.unique(np.concatenate(
-                [bc.dof_indices()[0] for bc in self.enrichment.bcs]))
-            _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
-            held = np.setdiff1d(crack_dofs, inactive).astype(np.int32)
+            held = self._crack_potential_dofs()
         else:
             held = self.enrichment.mouth_dofs(CRACK_POTENTIAL, mu_facets)
         bcs.append(fem.dirichletbc(bath, held, W.sub(CRACK_POTENTIAL)))
         self._held_crack_dofs = held
         return bcs
+
+    def _crack_potential_dofs(self) -> np.ndarray:
+        """The μ_d dofs on the cracks (those the enrichment does not fix to zero)."""
+        inactive = np.concatenate([bc.dof_indices()[0] for bc in self.enrichment.bcs])
+        _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
+        return np.setdiff1d(crack_dofs, inactive).astype(np.int32)
 
     # -- the interface residual --------------------------------------------------------------------
     def _interface_residual(self):
@@ -233,9 +236,7 @@ class CrackedSwellingProblem(SwellingProblem):
     def reset(self) -> None:
         """Stress-free start (u = 0, μ = μ₀), no jumps, μ_d = μ₀ on the cracks, κ initial."""
         super().reset()
-        inactive = np.unique(np.concatenate([bc.dof_indices()[0] for bc in self.enrichment.bcs]))
-        _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
-        on_crack = np.setdiff1d(crack_dofs, inactive)
+        on_crack = self._crack_potential_dofs()
         for f in (self.w, self.w_n):
             f.x.array[on_crack] = self.initial_chemical_potential
             f.x.scatter_forward()
