@@ -223,11 +223,8 @@ def run_size(case: tuple[float, bool], args: argparse.Namespace, ranks: int,
                               cache_prefix="bench_bead_jit_", numba=cracked)
 
 
-COLUMNS = [
-    # header, row key or function of (row, baseline row), format
-    ("h [mm]", "surface_size", "{:g}"),
-    ("cells", "cells", "{:d}"),
-    ("DOFs", "dofs", "{:d}"),
+_SIZE, _DOFS = ("h [mm]", "surface_size", "{:g}"), ("DOFs", "dofs", "{:d}")
+_RUN = [  # header, row key or function of (row, baseline row), format
     ("steps", "steps", "{:d}"),
     ("setup [s]", "setup_s", "{:.2f}"),
     ("mesh [s]", "mesh_s", "{:.2f}"),
@@ -236,27 +233,19 @@ COLUMNS = [
     ("Newton/step", "newton_per_step", "{:.2f}"),
     ("failed", "failed_attempts", "{:d}"),
     ("RSS [MiB]", "peak_rss_mib_max", "{:.0f}"),
+]
+_RATIOS = [
     ("x DOFs", lambda r, b: r["dofs"] / b["dofs"], "{:.2f}"),
     ("x s/step", lambda r, b: r["step_s"] / b["step_s"], "{:.2f}"),
-    ("x s/step/DOF", lambda r, b: (r["step_s"] / r["dofs"]) / (b["step_s"] / b["dofs"]),
-     "{:.2f}"),
 ]
-
-
-CRACK_COLUMNS = [
-    ("h [mm]", "surface_size", "{:g}"),
-    ("DOFs", "dofs", "{:d}"),
-    ("steps", "steps", "{:d}"),
-    ("setup [s]", "setup_s", "{:.2f}"),
-    ("s/step", "step_s", "{:.3f}"),
-    ("Newton/step", "newton_per_step", "{:.2f}"),
-    ("failed", "failed_attempts", "{:d}"),
-    ("RSS [MiB]", "peak_rss_mib_max", "{:.0f}"),
-    ("x DOFs", lambda r, b: r["dofs"] / b["dofs"], "{:.2f}"),
-    ("x s/step", lambda r, b: r["step_s"] / b["step_s"], "{:.2f}"),
-    ("x Newton/step", lambda r, b: r["newton_per_step"] / b["newton_per_step"], "{:.2f}"),
-    ("x steps", lambda r, b: r["steps"] / b["steps"], "{:.2f}"),
-]
+COLUMNS = [_SIZE, ("cells", "cells", "{:d}"), _DOFS, *_RUN, *_RATIOS,
+           ("x s/step/DOF", lambda r, b: (r["step_s"] / r["dofs"]) / (b["step_s"] / b["dofs"]),
+            "{:.2f}")]
+CRACK_COLUMNS = [_SIZE, _DOFS, *[c for c in _RUN if c[0] not in ("mesh [s]", "JIT [s]")],
+                 *_RATIOS,
+                 ("x Newton/step", lambda r, b: r["newton_per_step"] / b["newton_per_step"],
+                  "{:.2f}"),
+                 ("x steps", lambda r, b: r["steps"] / b["steps"], "{:.2f}")]
 
 
 def format_table(rows: list[dict]) -> str:

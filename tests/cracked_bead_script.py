@@ -4,33 +4,20 @@ Run by tests/test_cracked_bead_mpi.py on 1 and 2 ranks: a pre-existing crack (co
 fully softened, contact), the crack channel with its mouth open to the bath, sudden immersion.
 """
 
-import dolfinx_xfem as dx
 from dolfinx_xfem.bead import BeadStudy, create_bead_problem
 from dolfinx_xfem.meshes import BeadGeometry, RadialSlit
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import json
 
-import numpy as np
+from crack_history import run_and_record
 from mpi4py import MPI
 
 study = BeadStudy(geometry=BeadGeometry(surface_size=0.02, interior_size=0.08))
 law = CohesiveLaw(contact_stiffness=1e4)
 problem, _, _ = create_bead_problem(study, MPI.COMM_WORLD, crack=RadialSlit(45.0, 0.05),
                                     cohesive_law=law, initial_largest_opening=2.0)
-rows = []
-
-
-def observe(record):
-    profile = problem.crack_profile()
-    rows.append([record.time, problem.mean_opening(), problem.crack_fluid_volume(),
-                 problem.fluid_uptake, problem.leak_off_rate(),
-                 float(np.max(profile["opening"])), float(np.min(profile["crack_potential"]))])
-
-
-stepping = dx.TimeStepping(end_time=2.5, initial_step=0.05, max_step=0.25,
-                           equilibrium_tolerance=0.0, error_tolerance=0.0)
-dx.run_time_loop(problem, lambda t: 0.0, stepping, [observe], progress=False)
+rows = run_and_record(problem, lambda t: 0.0, end_time=2.5)
 points = len(problem.crack_profile()["opening"])  # collective
 if MPI.COMM_WORLD.rank == 0:
     print(json.dumps({"rows": rows, "points": points}))

@@ -14,6 +14,7 @@ from dolfinx_xfem.physics.cohesive import CohesiveLaw
 import json
 
 import numpy as np
+from crack_history import run_and_record
 
 dolfinx = dx.import_dolfinx()
 from mpi4py import MPI  # noqa: E402
@@ -32,19 +33,6 @@ problem = dx.CrackedSwellingProblem(
     initial_largest_opening=1.0)
 segments = comm.allgather(len(problem.enrichment.interface_cells))
 mu0 = problem.initial_chemical_potential
-rows = []
-
-
-def observe(record):
-    profile = problem.crack_profile()
-    rows.append([record.time, problem.mean_opening(), problem.crack_fluid_volume(),
-                 problem.fluid_uptake, problem.leak_off_rate(),
-                 float(np.max(profile["opening"])), float(np.max(profile["crack_potential"]))])
-
-
-stepping = dx.TimeStepping(end_time=2.0, initial_step=0.05, max_step=0.25,
-                           equilibrium_tolerance=0.0, error_tolerance=0.0)
-dx.run_time_loop(problem, dx.linear_ramp(mu0, mu0 - 0.1, 0.5), stepping, [observe],
-                 progress=False)
+rows = run_and_record(problem, dx.linear_ramp(mu0, mu0 - 0.1, 0.5), end_time=2.0)
 if comm.rank == 0:
     print(json.dumps({"rows": rows, "segments_per_rank": segments}))
