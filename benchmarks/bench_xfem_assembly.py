@@ -18,7 +18,7 @@ What it measures, per size:
   matrix (the sparsity never changes as cracks grow), best of ``--repeats`` (3) after one
   warm-up, the variants interleaved round by round:
 
-  - ``xfem``: :func:`dolfinx_xfem.xfem.forms.form` of the Jacobian with the crack;
+  - ``xfem``: :func:`dolfinx_xfem.xfem.forms.create_form` of the Jacobian with the crack;
   - ``plain``: the same UFL form with no crack, ``dolfinx.fem.form`` on the same mixed space,
     assembled into the same matrix (same sparsity);
   - ``std``: the same physics on the standard P2 space only (no enriched copy; its own matrix);
@@ -30,11 +30,11 @@ What it measures, per size:
   (``xfem``) and of the plain FFCx kernel on the same cells, each less the time of the same
   call on an empty subdomain (the fixed per-call overhead of assemble_matrix), without zeroing
   or finalising the matrix;
-* the one-off numba compile time of the cut-cell wrappers (the first ``xfem.form`` of the
+* the one-off numba compile time of the cut-cell wrappers (the ``xfem.compile_form`` of the
   Jacobian and of the residual compiles one wrapper each; later forms with the same kernels
   reuse them);
 * the rebuild after a growth step: ``Crack.grow`` by one segment (length 0.1, kinked by 10°,
-  from the tip as analysed), :func:`compute_cut`, :class:`Enrichment`, and the ``xfem.form``
+  from the tip as analysed), :func:`compute_cut`, :class:`Enrichment`, and the ``xfem.create_form``
   of the Jacobian and of the residual, i.e. all a growth step needs before the next assembly
   (the matrix is reused: the sparsity does not change). The set-up of the initial crack is the
   warm-up; the first rebuild is the real growth step, including any wrapper the library
@@ -176,10 +176,10 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
 
     comm = MPI.COMM_WORLD
     # Transparent timers: every form dolfinx compiles goes through dolfinx.jit.ffcx_jit, every
-    # cut-cell wrapper through forms.build_cell_wrapper (a numba cfunc, compiled on creation).
+    # cut-cell wrapper through forms.build_wrapper (a numba cfunc, compiled on creation).
     jit_timer = _harness.Stopwatch(dolfinx.jit.ffcx_jit)
-    wrapper_timer = _harness.Stopwatch(xfem_forms.build_cell_wrapper)
-    dolfinx.jit.ffcx_jit, xfem_forms.build_cell_wrapper = jit_timer, wrapper_timer
+    wrapper_timer = _harness.Stopwatch(xfem_forms.build_wrapper)
+    dolfinx.jit.ffcx_jit, xfem_forms.build_wrapper = jit_timer, wrapper_timer
     xfem_form = xfem_forms.form
     times: dict[str, float] = {}
 
@@ -196,7 +196,7 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     num_owned = mesh.topology.index_map(2).size_local
     element = basix.ufl.element("P", "triangle", 2, shape=(2,))
     space = timed("space_s", create_enriched_functionspace, mesh, [element])
-    W = space.space
+    W = space.function_space
     V = fem.functionspace(mesh, element)
     metadata = {"quadrature_degree": args.quadrature_degree}
     dx = ufl.Measure("dx", domain=mesh, metadata=metadata)
@@ -221,8 +221,9 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
     cut = timed("setup_cut_s", compute_cut, mesh, crack)
     enrichment = timed("setup_enrichment_s", Enrichment, space, cut)
     jit_before = jit_timer.total
-    a_xfem = timed("setup_form_J_s", xfem_form, J_W, enrichment)
-    timed("setup_form_R_s", xfem_form, R_W, enrichment)
+    compiled_J = timed("setup_form_J_s", xfem_forms.compile_form, J_W, space)
+    compiled_R = timed("setup_form_R_s", xfem_forms.compile_form, R_W, space)
+    a_xfem = xfem_forms.create_form(compiled_J, enrichment)
     setup_jit = jit_timer.total - jit_before
     compile_s, compile_calls = wrapper_timer.total, wrapper_timer.calls
     a_plain = timed("form_plain_s", fem.form, J_W)
@@ -284,8 +285,8 @@ def run_single(size: float, args: argparse.Namespace) -> dict | None:
         phases["cut_s"] = time.perf_counter() - start
         enrichment2 = Enrichment(space, cut2)
         phases["enrichment_s"] = time.perf_counter() - start - phases["cut_s"]
-        a_grown = xfem_form(J_W, enrichment2)
-        xfem_form(R_W, enrichment2)
+        a_grown = xfem_forms.create_form(compiled_J, enrichment2)
+        xfem_forms.create_form(compiled_R, enrichment2)
         comm.Barrier()
         phases["total_s"] = time.perf_counter() - start
         phases["forms_s"] = phases["total_s"] - phases["cut_s"] - phases["enrichment_s"]
@@ -430,7 +431,7 @@ def main_parent(args: argparse.Namespace) -> int:
               "subdomain). RSS = peak ru_maxrss, max over ranks.")
         print(f"\nGrowth step (grow one segment, compute_cut, Enrichment, xfem forms of J and R)"
               f"\n{format_table(rows, GROWTH_COLUMNS)}\n\n"
-              "compile = one-off numba compile of the wrappers (first xfem.form of J and R); "
+              "compile = one-off numba compile of the wrappers (xfem.compile_form of J and R); "
               "1st rebuild = the first growth\nstep, with the wrappers the library compiles "
               "for the new crack (recompiles = how many; 0 expected);\nrebuild = best total of "
               "the repeats (the same growth step again), with its phases; create_matrix "

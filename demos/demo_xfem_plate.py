@@ -49,7 +49,7 @@ crack = Crack([[-0.1, 0.37], [0.5, 0.55]], name="edge crack")
 cut = compute_cut(mesh, crack)
 space = create_enriched_functionspace(mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
 enrichment = Enrichment(space, cut)
-W = space.space
+W = space.function_space
 # -
 
 # ## The forms: plain UFL on the standard field

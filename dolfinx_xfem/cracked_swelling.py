@@ -47,7 +47,6 @@ from petsc4py import PETSc
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
-from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 __all__ = ["CrackFluid", "CrackedSwellingProblem"]
@@ -116,7 +115,6 @@ class CrackedSwellingProblem(SwellingProblem):
             raise ValueError(f"initial_largest_opening must be >= 0, got "
                              f"{initial_largest_opening}")
         self.initial_largest_opening = float(initial_largest_opening)
-        self._scalar_forms: dict = {}
         kwargs.setdefault("petsc_options_prefix", "cracked_swelling_")
         super().__init__(mesh, cell_tags, materials, environment, chemical_potential_facets,
                          displacement_constraints, **kwargs)
@@ -134,33 +132,43 @@ class CrackedSwellingProblem(SwellingProblem):
         self.crack_osmotic_pressure = fem.Constant(
             self.mesh, PETSc.ScalarType(self.crack_fluid.osmotic_pressure))
         """π_d [MPa], a Constant: set its ``value`` to change the crack fluid."""
-        return self.space.space
+        self.dGamma = xfem.crack_measure(
+            self.mesh, metadata={"quadrature_degree": self._interface_degree})
+        """The crack measure of the interface terms (degree of the cohesive history)."""
+        return self.space.function_space
 
     def _standard_fields(self, function):
         return self.space.split(function)[0]
 
     def _create_bcs(self, mu_facets, constraints) -> list:
-        bcs = super()._create_bcs(mu_facets, constraints)
+        """The plain gel's conditions, and those of the crack state (mouths, held jumps)."""
+        self._constraints = list(constraints)
+        plain = super()._create_bcs(mu_facets, constraints)
+        self._num_plain_bcs = len(plain)
+        return plain + self._crack_state_bcs() + list(self.enrichment.bcs)
+
+    def _crack_state_bcs(self) -> list:
+        """Conditions that depend on the cracks, but not the enrichment's own zero ones."""
         W = self.W
-        bath = self.boundary_chemical_potential
+        mu_facets = self.chemical_potential_facets
+        bcs = []
         # The bath holds μ itself on its facets: no jump of μ there either.
         mu_jump = self.space.enriched_subspace(CHEMICAL_POTENTIAL)
-        bath_jump_dofs = fem.locate_dofs_topological(W.sub(mu_jump), 1, np.asarray(
-            mu_facets, dtype=np.int32))
+        bath_jump_dofs = fem.locate_dofs_topological(W.sub(mu_jump), 1, mu_facets)
         bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), bath_jump_dofs, W.sub(mu_jump)))
         # A constraint fixes the total displacement, so its jump too.
         u_jump = self.space.enriched_subspace(DISPLACEMENT)
-        for c in constraints:
+        for c in self._constraints:
             dofs = fem.locate_dofs_topological(W.sub(u_jump).sub(c.component), c.dim,
                                                np.asarray(c.entities, dtype=np.int32))
             bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs,
                                        W.sub(u_jump).sub(c.component)))
-        bcs += self.enrichment.bcs
         if self.crack_fluid.held_at_bath:
             held = self._crack_potential_dofs()
         else:
             held = self.enrichment.mouth_dofs(CRACK_POTENTIAL, mu_facets)
-        bcs.append(fem.dirichletbc(bath, held, W.sub(CRACK_POTENTIAL)))
+        bcs.append(fem.dirichletbc(self.boundary_chemical_potential, held,
+                                   W.sub(CRACK_POTENTIAL)))
         self._held_crack_dofs = held
         return bcs
 
@@ -170,67 +178,121 @@ class CrackedSwellingProblem(SwellingProblem):
         _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
         return np.setdiff1d(crack_dofs, inactive).astype(np.int32)
 
-    # -- the interface residual --------------------------------------------------------------------
-    def _interface_residual(self):
-        """Momentum, face exchange and channel terms on the cracks (module docstring)."""
-        (u, mu, mu_d), (jump_u, jump_mu) = self.space.split(self.w)
-        (u_n, _, _), (jump_u_n, _) = self.space.split(self.w_n)
-        (v, eta, eta_d), (jump_v, jump_eta) = self.space.split(ufl.TestFunction(self.W))
-        N = ufl.FacetNormal(self.mesh)
-        ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
+    # -- the crack terms -----------------------------------------------------------------------
+    def _crack_terms(self):
+        """The crack terms of the residual (module docstring) and named crack integrands.
+
+        Returns the momentum, face-exchange and channel terms on dΓ, and the integrands on dΓ
+        of the crack quantities (fluid volume, opening, leak-off, …).
+        """
+        (u, mu, mu_d), _ = self.space.split(self.w)
+        (u_n, _, _), _ = self.space.split(self.w_n)
+        (v, eta, eta_d), _ = self.space.split(ufl.TestFunction(self.W))
+        N = xfem.crack_normal(self.mesh)
         fluid = self.crack_fluid
-        # In the interface form u is the mean of the faces, so F is the mean of theirs.
-        F = hydrogel.deformation_gradient(u)
-        F_n = hydrogel.deformation_gradient(u_n)
+        mu_d, eta_d = mu_d("+"), eta_d("+")  # crack fields: the same on both faces
+        # F on the crack is the mean of the faces'.
+        F = hydrogel.plane_strain_deformation_gradient(xfem.avg(ufl.grad(u)))
+        F_n = hydrogel.plane_strain_deformation_gradient(xfem.avg(ufl.grad(u_n)))
+        jump_u = xfem.jump(u)
+        kappa = self.opening_history.function("+")
         traction = crack_faces.face_traction(F, N, jump_u, mu_d + self.crack_osmotic_pressure,
-                                             self.cohesive_law, self.opening_history.function)
+                                             self.cohesive_law, kappa)
         stretch = crack_faces.crack_stretch(F, N)
         if fluid.leak_off is None:
-            Q = fem.functionspace(self.mesh, ("DG", 0))
-            cell_size = fem.Function(Q, name="cell_size")
-            cells = np.arange(len(cell_size.x.array), dtype=np.int32)
-            cell_size.x.array[:] = self.mesh.h(2, cells)
-            coefficient = (fluid.continuity_penalty * self.material_fields["permeability"]
-                           / cell_size)
+            # the parent cell's permeability and size (DG0, the same on both faces)
+            coefficient = (fluid.continuity_penalty * self.material_fields["permeability"]("+")
+                           / xfem.parent_cell_size(self.mesh)("+"))
         else:
             coefficient = fluid.leak_off
-        faces = ((mu + 0.5 * jump_mu, eta + 0.5 * jump_eta),
-                 (mu - 0.5 * jump_mu, eta - 0.5 * jump_eta))
-        out = [-crack_faces.exchange_flux(face, mu_d, coefficient, stretch)
-               for face, _ in faces]
-        self._outflow = out
-        dt = self.dt
-        momentum = ufl.dot(traction, jump_v) * ds
-        exchange = dt * sum(test * q for (_, test), q in zip(faces, out, strict=True)) * ds
+        out = [-crack_faces.exchange_flux(mu(side), mu_d, coefficient, stretch)
+               for side in ("+", "-")]
+        dt, dGamma = self.dt, self.dGamma
+        momentum = ufl.dot(traction, xfem.jump(v)) * dGamma
+        exchange = dt * sum(eta(side) * q for side, q in zip("+-", out, strict=True)) * dGamma
         opening = crack_faces.normal_opening(jump_u, F, N)
-        self._stored_fluid = crack_faces.stored_fluid(jump_u, F, N)
-        channel = channel_residual(self._stored_fluid, crack_faces.stored_fluid(jump_u_n, F_n, N),
-                                   opening, mu_d, eta_d, N, dt, fluid.fluid_viscosity, ds,
+        stored = crack_faces.stored_fluid(jump_u, F, N)
+        channel = channel_residual(stored, crack_faces.stored_fluid(xfem.jump(u_n), F_n, N),
+                                   opening, mu_d, eta_d, N, dt, fluid.fluid_viscosity, dGamma,
                                    stretch=stretch, leak_off=-sum(out))
-        self._opening = opening
-        return momentum + exchange + channel
-
-    def _solver_forms(self):
-        interface = self._interface_residual()
-        self.interface_residual = interface
-        histories = [self.opening_history]
-        residual = xfem.form(self.residual, self.enrichment, interface=interface,
-                             histories=histories)
-        jacobian = xfem.form(self.jacobian, self.enrichment,
-                             interface=ufl.derivative(interface, self.w), histories=histories)
-        return residual, jacobian
+        quantities = {"crack_fluid_volume": stored, "opening_area": ufl.dot(jump_u, N),
+                      "crack_length": fem.Constant(self.mesh, 1.0), "opening": opening,
+                      "leak_off": sum(out)}
+        return momentum + exchange + channel, quantities
 
     def _create_solver(self) -> None:
-        """SNES as for the plain gel, with a Jacobian matrix that stores no structural zeros."""
-        super()._create_solver()
-        matrix = xfem.create_matrix(self.enrichment)
-        matrix.setOptionsPrefix(self.problem.A.getOptionsPrefix())
-        self.snes.setJacobian(fem_petsc.assemble_jacobian, matrix, None, kargs={
-            "u": self.problem.u, "jacobian": self.problem.J, "preconditioner": None,
-            "bcs": self.bcs})
-        # NonlinearProblem has no setter for its matrix; keep it consistent with the solver's.
-        self.problem.A.destroy()
-        self.problem._A = matrix
+        """Compile the forms once, and a SNES problem with the pruned Jacobian matrix."""
+        crack_residual, quantities = self._crack_terms()
+        self.crack_residual = crack_residual
+        self.residual = self.residual + crack_residual
+        self.jacobian = ufl.derivative(self.residual, self.w)
+        histories = [self.opening_history]
+        compiled_F = xfem.compile_form(self.residual, self.space, histories=histories)
+        compiled_J = xfem.compile_form(self.jacobian, self.space, histories=histories)
+        u = self._standard_fields(self.w)[DISPLACEMENT]
+        self._quantities = {name: xfem.compile_form(expr * self.dGamma, self.space,
+                                                    histories=histories)
+                            for name, expr in quantities.items()}
+        self._quantities["gel_volume"] = xfem.compile_form(
+            ufl.det(hydrogel.deformation_gradient(u)) * self.dx, self.space)
+        enrichment_bcs = {id(bc) for bc in self.enrichment.bcs}
+        self.problem = xfem.NonlinearProblem(
+            compiled_F, self.w, self.enrichment, J=compiled_J,
+            bcs=[bc for bc in self.bcs if id(bc) not in enrichment_bcs],
+            petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options)
+        self.snes = self.problem.solver
+        self.snes.setConvergenceHistory(reset=True)  # one history per solve
+        self._create_quantity_forms()
+
+    def _create_quantity_forms(self) -> None:
+        self._quantity_forms = {name: xfem.create_form(compiled, self.enrichment)
+                                for name, compiled in self._quantities.items()}
+
+    def update_cracks(self, cracks: Sequence[xfem.Crack],
+                      new_largest_opening: float | None = None) -> None:
+        """Move to new cracks (grown, nucleated): cut, enrichment, conditions, forms, matrix.
+
+        The state is kept: u and μ are the same fields (newly enriched dofs start at 0), μ_d
+        on crack nodes that are new takes the mean of the faces' μ there, and the cohesive
+        history of unchanged segments is kept; new points start at ``new_largest_opening``
+        (default: 0, a fresh cohesive crack). Nothing is compiled.
+        """
+        if not cracks:
+            raise ValueError("update_cracks needs at least one crack")
+        self.cracks = list(cracks)
+        self.cut = xfem.compute_cut(self.mesh, self.cracks)
+        self.enrichment = xfem.Enrichment(self.space, self.cut)
+        self.opening_history.initial = 0.0 if new_largest_opening is None else float(
+            new_largest_opening)
+        self.opening_history.update(self.enrichment)
+        crack_bcs = self._crack_state_bcs()
+        self.bcs = self.bcs[:self._num_plain_bcs] + crack_bcs + list(self.enrichment.bcs)
+        self.problem.update(self.enrichment, self.bcs[:self._num_plain_bcs] + crack_bcs,
+                            crack_field_values=self._faces_mean_chemical_potential)
+        # the last accepted state moves with the current one
+        for bc in self.enrichment.bcs:
+            bc.set(self.w_n.x.array)
+        on_crack = self._crack_potential_dofs()
+        self.w_n.x.array[on_crack] = np.where(self.w_n.x.array[on_crack] == 0.0,
+                                              self.w.x.array[on_crack],
+                                              self.w_n.x.array[on_crack])
+        self.w_n.x.scatter_forward()
+        self._create_quantity_forms()
+
+    def _faces_mean_chemical_potential(self, dofs: np.ndarray) -> np.ndarray:
+        """⟨μ⟩ = μ̂ + (½ − H(x_i)) μ̃ at the nodes of the given μ_d dofs (same P1 nodes)."""
+        space = self.space
+        V, crack_map = space.collapsed(CRACK_POTENTIAL)
+        _, std = space.collapsed(CHEMICAL_POTENTIAL)
+        _, enr = space.collapsed(space.enriched_subspace(CHEMICAL_POTENTIAL))
+        position = np.full(len(self.w.x.array), -1, dtype=np.int64)
+        position[crack_map] = np.arange(len(crack_map))
+        nodes = position[dofs]
+        slot = space.enriched.index(CHEMICAL_POTENTIAL)
+        H = self.enrichment._node_side[slot][nodes]
+        active = self.enrichment.active[slot][nodes]
+        w = self.w.x.array
+        return w[std[nodes]] + np.where(active, 0.5 - H, 0.0) * w[enr[nodes]]
 
     # -- state -----------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -296,39 +358,31 @@ class CrackedSwellingProblem(SwellingProblem):
         return self.mesh.comm.allreduce(local, op=MPI.MIN)
 
     # -- quantities on the cracks -----------------------------------------------------------------
-    def _assemble(self, name: str, bulk=None, interface=None) -> float:
-        """Global value of a scalar form on the cracked mesh, compiled on first use."""
-        if name not in self._scalar_forms:
-            ds = ufl.ds(domain=self.mesh, metadata={"quadrature_degree": self._interface_degree})
-            self._scalar_forms[name] = xfem.form(
-                None if bulk is None else bulk * self.dx, self.enrichment,
-                interface=None if interface is None else interface * ds,
-                histories=[self.opening_history] if interface is not None else ())
-        return self.mesh.comm.allreduce(fem.assemble_scalar(self._scalar_forms[name]),
+    def _assemble(self, name: str) -> float:
+        """Global value of one of the named crack quantities."""
+        return self.mesh.comm.allreduce(fem.assemble_scalar(self._quantity_forms[name]),
                                         op=MPI.SUM)
 
     def crack_fluid_volume(self) -> float:
         """∫_Γ₀ [[u]]·(J F⁻ᵀN) dΓ₀: the fluid held in the cracks [mm² per mm of thickness]."""
-        return self._assemble("crack_fluid_volume", interface=self._stored_fluid)
+        return self._assemble("crack_fluid_volume")
 
     def crack_opening_area(self) -> float:
         """∫_Γ₀ [[u]]·N dΓ₀: the area the crack faces have opened, to first order [mm²]."""
-        jump = self.space.split(self.w)[1][DISPLACEMENT]
-        return self._assemble("opening_area", interface=ufl.dot(jump, ufl.FacetNormal(self.mesh)))
+        return self._assemble("opening_area")
 
     def crack_length(self) -> float:
         """∫_Γ₀ dΓ₀, the reference length of all cracks [mm]."""
-        return self._assemble("crack_length", interface=fem.Constant(self.mesh, 1.0))
+        return self._assemble("crack_length")
 
     def mean_opening(self) -> float:
         """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm]."""
-        return self._assemble("opening", interface=self._opening) / self.crack_length()
+        return self._assemble("opening") / self.crack_length()
 
     def leak_off_rate(self) -> float:
         """∫_Γ₀ (q⁺ + q⁻) dΓ₀: the fluid flowing from the gel into the cracks [mm²/s]."""
-        return self._assemble("leak_off", interface=sum(self._outflow))
+        return self._assemble("leak_off")
 
     def gel_fluid_volume(self) -> float:
         """∫_Ω₀ J dΩ₀, the current volume of the gel (solid and fluid) [mm²]."""
-        u = self._standard_fields(self.w)[0]
-        return self._assemble("gel_volume", bulk=ufl.det(hydrogel.deformation_gradient(u)))
+        return self._assemble("gel_volume")

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 import ufl
 from dolfinx import fem
-from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
 LENGTH = 0.25  # crack length = strip height [mm]
@@ -37,24 +36,24 @@ class Strip:
             mesh, [basix.ufl.element("P", "triangle", degree, shape=(2,))])
         self.space, self.enrichment = space, xfem.Enrichment(space, cut)
         self.history = xfem.InterfaceHistory(self.enrichment, DEGREE_Q, name="kappa")
-        W = space.space
+        W = space.function_space
         self.w = fem.Function(W)
-        (u,), (jump,) = space.split(self.w)
-        (v,), (jump_v,) = space.split(ufl.TestFunction(W))
-        n = ufl.FacetNormal(mesh)
+        (u,), _ = space.split(self.w)
+        (v,), _ = space.split(ufl.TestFunction(W))
+        n = xfem.crack_normal(mesh)
         lmbda, mu = E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 * (1 + NU))
         eps = ufl.sym(ufl.grad(u))
         sigma = 2 * mu * eps + lmbda * ufl.tr(eps) * ufl.Identity(2)
-        ds = ufl.ds(metadata={"quadrature_degree": DEGREE_Q})
-        traction = LAW.traction(jump, n, self.history.function)
-        bulk = ufl.inner(sigma, ufl.grad(v)) * ufl.dx
-        crack = ufl.dot(traction, jump_v) * ds
-        F = xfem.form(bulk, self.enrichment, interface=crack, histories=[self.history])
-        J = xfem.form(ufl.derivative(bulk, self.w), self.enrichment,
-                      interface=ufl.derivative(crack, self.w), histories=[self.history])
-        self.force_form = xfem.form(None, self.enrichment, interface=ufl.dot(traction, n) * ds,
-                                    histories=[self.history])
-        self.opening_form = xfem.form(None, self.enrichment, interface=ufl.dot(jump, n) * ds)
+        dGamma = xfem.crack_measure(mesh, metadata={"quadrature_degree": DEGREE_Q})
+        jump = xfem.jump(u)
+        traction = LAW.traction(jump, n, self.history.function("+"))
+        F = (ufl.inner(sigma, ufl.grad(v)) * ufl.dx
+             + ufl.dot(traction, xfem.jump(v)) * dGamma)
+        histories = [self.history]
+        compiled_F = xfem.compile_form(F, space, histories=histories)
+        self.force_form = xfem.form(ufl.dot(traction, n) * dGamma, self.enrichment,
+                                    histories=histories)
+        self.opening_form = xfem.form(ufl.dot(jump, n) * dGamma, self.enrichment)
         Wx, Wy = W.sub(0).sub(0), W.sub(0).sub(1)
         left = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[0], 0))
         right = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[0], 1))
@@ -64,10 +63,9 @@ class Strip:
         self.pull = fem.Constant(mesh, 0.0)
         bcs = [fem.dirichletbc(0.0, fem.locate_dofs_topological(Wx, 1, left), Wx),
                fem.dirichletbc(self.pull, fem.locate_dofs_topological(Wx, 1, right), Wx),
-               fem.dirichletbc(0.0, fem.locate_dofs_topological(Wy, 0, corners), Wy),
-               *self.enrichment.bcs]
-        self.problem = fem_petsc.NonlinearProblem(
-            F, self.w, J=J, bcs=bcs, petsc_options_prefix=f"strip{degree}_",
+               fem.dirichletbc(0.0, fem.locate_dofs_topological(Wy, 0, corners), Wy)]
+        self.problem = xfem.NonlinearProblem(
+            compiled_F, self.w, self.enrichment, bcs=bcs, petsc_options_prefix=f"strip{degree}_",
             petsc_options={"snes_type": "newtonls", "snes_linesearch_type": "basic",
                            "snes_rtol": 1e-10, "snes_atol": 1e-12, "snes_max_it": 30,
                            "ksp_type": "preonly", "pc_type": "lu",

@@ -35,16 +35,19 @@ def test_steady_channel_flow_is_the_cubic_law(angle):
         mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,)),
                basix.ufl.element("P", "triangle", 1)], crack_fields=[1])
     enrichment = xfem.Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     w = fem.Function(W)
     (_, mu_d), _ = space.split(w)
     (_, eta), _ = space.split(ufl.TestFunction(W))
-    n = ufl.FacetNormal(mesh)
+    n = xfem.crack_normal(mesh)
+    dGamma = xfem.crack_measure(mesh)
     opening = fem.Constant(mesh, OPENING)
     dt = fem.Constant(mesh, 1.0)
-    # Steady state: the opening does not change, so only the channel flow remains.
-    residual = channel_residual(opening, opening, opening, mu_d, eta, n, dt, VISCOSITY, ufl.ds)
-    J = xfem.form(None, enrichment, interface=ufl.derivative(residual, w))
+    # Steady state: the opening does not change, so only the channel flow remains. μ_d is a
+    # crack field: the same on both faces.
+    residual = channel_residual(opening, opening, opening, mu_d("+"), eta("+"), n, dt,
+                                VISCOSITY, dGamma)
+    J = xfem.form(ufl.derivative(residual, w), enrichment)
     A = fem.assemble_matrix(J).to_scipy().tocsr()
 
     # The crack's ends on the boundary, and the exact linear field along it.
@@ -68,7 +71,7 @@ def test_steady_channel_flow_is_the_cubic_law(angle):
     w.x.array[:] = values
     # Discharge along the crack, averaged over its length: ∫ q_d ds / L.
     discharge = fem.assemble_scalar(xfem.form(
-        None, enrichment, interface=channel_flux(opening, mu_d, n, VISCOSITY) * ufl.ds)) / length
+        channel_flux(opening, mu_d("+"), n, VISCOSITY) * dGamma, enrichment)) / length
     cubic_law = -(OPENING**3 / (12 * VISCOSITY)) * (mu2 - mu1) / length
     print(f"angle {angle}: discharge {discharge:.12e}, cubic law {cubic_law:.12e}, "
           f"rel. error {discharge / cubic_law - 1:.1e}")

@@ -43,7 +43,7 @@ def test_cracked_gel_jacobian_is_consistent():
         bc.set(w.x.array)
         direction.x.array[bc.dof_indices()[0]] = 0.0
 
-    residual, jacobian = problem._solver_forms()
+    residual, jacobian = problem.problem.F, problem.problem.J
     opening = problem.normal_opening_at_points()
     # Histories below (loading) and above (secant) the openings, away from the kinks.
     factor = np.where(rng.uniform(size=opening.shape) < 0.5, 0.5, 2.0)

@@ -10,10 +10,10 @@ their difference in crack-mouth opening and strain energy must fall under refine
 below 2 % on the finest meshes.
 """
 
+from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 import basix.ufl
@@ -104,23 +104,33 @@ def solve(a, L, bcs, space):
 
 
 class PlateProblem:
-    """The XFEM plate: P2 enriched displacement, bulk and load forms, all conditions."""
+    """The XFEM plate: P2 enriched displacement, bulk and load forms, all conditions.
+
+    The forms are compiled once; :meth:`update` moves the plate to another crack.
+    """
 
     def __init__(self, mesh, crack, space=None):
+        self.mesh = mesh
         self.space = space or create_enriched_functionspace(
             mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
-        self.enrichment = Enrichment(self.space, compute_cut(mesh, crack))
-        W = self.space.space
+        W = self.space.function_space
         (u,), _ = self.space.split(ufl.TrialFunction(W))
         (v,), _ = self.space.split(ufl.TestFunction(W))
-        bcs, self.ds_top = boundary_conditions(mesh, W.sub(0))
+        self._bcs, self.ds_top = boundary_conditions(mesh, W.sub(0))
         self.traction = fem.Constant(mesh, np.array([0.0, 1.0]))
-        self.a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, self.enrichment)
-        self.L = xfem_form(ufl.dot(self.traction, v) * self.ds_top, self.enrichment)
-        self.bcs = bcs + self.enrichment.bcs
+        self.compiled_a = xfem.compile_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, self.space)
+        self.compiled_L = xfem.compile_form(ufl.dot(self.traction, v) * self.ds_top, self.space)
+        self.update(crack)
+
+    def update(self, crack):
+        """Forms and conditions for a new crack: no compilation."""
+        self.enrichment = Enrichment(self.space, compute_cut(self.mesh, crack))
+        self.a = xfem.create_form(self.compiled_a, self.enrichment)
+        self.L = xfem.create_form(self.compiled_L, self.enrichment)
+        self.bcs = self._bcs + self.enrichment.bcs
 
     def solve(self):
-        return solve(self.a, self.L, self.bcs, self.space.space)
+        return solve(self.a, self.L, self.bcs, self.space.function_space)
 
     def energy(self, w):
         """½ ∫ t·u over the loaded top (rank-local)."""
@@ -137,7 +147,7 @@ def xfem_solution(n: int):
     mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, n, n)
     plate = PlateProblem(mesh, edge_crack())
     assert np.allclose(plate.enrichment.cut.cracks[0].points[-1], TIP, atol=1e-12)  # on an edge
-    W = plate.space.space
+    W = plate.space.function_space
     w = plate.solve()
     energy = plate.energy(w)
     jump_space, jump_map = collapse(W.sub(1))

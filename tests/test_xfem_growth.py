@@ -2,8 +2,8 @@
 a fresh set-up with the final crack."""
 
 from dolfinx_xfem.xfem import Crack
-from dolfinx_xfem.xfem import forms as xfem_forms
 from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.kernels import compilation_count
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 import basix.ufl
@@ -26,11 +26,6 @@ def setup():
     return mesh, space
 
 
-def forms(mesh, space, crack):
-    plate = PlateProblem(mesh, crack, space)
-    return plate.enrichment, plate.a, plate.L, plate.bcs
-
-
 def field_norms(space, enrichment, w):
     """∫ u·u and ∫ ∇u:∇u of the total field, integrated piece by piece."""
     (u,), _ = space.split(w)
@@ -38,18 +33,26 @@ def field_norms(space, enrichment, w):
             for q in (ufl.dot(u, u), ufl.inner(ufl.grad(u), ufl.grad(u)))]
 
 
-def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up():
+def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up(monkeypatch):
     mesh, space = setup()
     direction = (FINAL_TIP - MOUTH) / np.linalg.norm(FINAL_TIP - MOUTH)
     first = Crack([MOUTH - 0.1 * direction, FIRST_TIP])
-    enrichment, a, L, bcs = forms(mesh, space, first)
-    w = solve(a, L, bcs, space.space)
+    plate = PlateProblem(mesh, first, space)
+    enrichment, a, L, bcs = plate.enrichment, plate.a, plate.L, plate.bcs
+    w = solve(a, L, bcs, space.function_space)
     before = field_norms(space, enrichment, w)
 
     grown = first.grow(FINAL_TIP)
-    compiled = len(xfem_forms._WRAPPERS)
-    enrichment2, a2, L2, bcs2 = forms(mesh, space, grown)
-    assert len(xfem_forms._WRAPPERS) == compiled  # a new crack state needs no new compile
+    ffcx_calls = []
+    jit = dolfinx.jit.ffcx_jit
+    monkeypatch.setattr(dolfinx.jit, "ffcx_jit", lambda *a, **k: ffcx_calls.append(1) or jit(
+        *a, **k))
+    compiled = compilation_count()
+    plate.update(grown)
+    enrichment2, a2, L2, bcs2 = plate.enrichment, plate.a, plate.L, plate.bcs
+    # a new crack state needs no new compile, neither FFCx nor numba
+    assert compilation_count() == compiled and not ffcx_calls
+    monkeypatch.undo()
     assert len(enrichment2.xfem_cells) > len(enrichment.xfem_cells)
     newly = enrichment2.active[0] & ~enrichment.active[0]
     assert newly.any()
@@ -63,10 +66,10 @@ def test_grown_crack_keeps_the_old_field_and_matches_a_fresh_set_up():
     assert np.array_equal(patterns[0].indptr, patterns[1].indptr)
     assert np.array_equal(patterns[0].indices, patterns[1].indices)
 
-    w_grown = solve(a2, L2, bcs2, space.space)
+    w_grown = solve(a2, L2, bcs2, space.function_space)
     mesh_f, space_f = setup()
-    _, a3, L3, bcs3 = forms(mesh_f, space_f, Crack([MOUTH - 0.1 * direction, FINAL_TIP]))
-    w_fresh = solve(a3, L3, bcs3, space_f.space)
+    fresh = PlateProblem(mesh_f, Crack([MOUTH - 0.1 * direction, FINAL_TIP]), space_f)
+    w_fresh = solve(fresh.a, fresh.L, fresh.bcs, space_f.function_space)
     difference = np.max(np.abs(w_grown.x.array - w_fresh.x.array))
     print(f"grown vs fresh: max dof difference {difference:.2e}")
     assert difference < 1e-10 * np.max(np.abs(w_fresh.x.array))

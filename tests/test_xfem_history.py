@@ -3,6 +3,7 @@
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.forms import crack_measure
 from dolfinx_xfem.xfem.forms import form as xfem_form
 from dolfinx_xfem.xfem.history import InterfaceHistory
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
@@ -11,7 +12,6 @@ import basix.ufl
 import dolfinx
 import numpy as np
 import pytest
-import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
@@ -34,14 +34,14 @@ def test_interface_form_reads_the_stored_point_values(degree):
     rng = np.random.default_rng(1)
     history.values[:] = rng.uniform(0.0, 1.0, history.values.shape)
     history.sync()
-    ds = ufl.ds(metadata={"quadrature_degree": degree})
-    integral = fem.assemble_scalar(xfem_form(None, enrichment, interface=history.function * ds,
-                                             histories=[history]))
+    dGamma = crack_measure(mesh, metadata={"quadrature_degree": degree})
+    kappa = history.function("+")
+    integral = fem.assemble_scalar(xfem_form(kappa * dGamma, enrichment, histories=[history]))
     lengths = np.linalg.norm(history.segments[:, 1] - history.segments[:, 0], axis=1)
     expected = np.sum(lengths[:, None] * history.weights[None, :] * history.values)
     assert integral == pytest.approx(expected, rel=1e-13)
     # Updating the values needs no new form.
-    form = xfem_form(None, enrichment, interface=history.function ** 2 * ds, histories=[history])
+    form = xfem_form(kappa * history.function("-") * dGamma, enrichment, histories=[history])
     history.values[:] = 2.0
     history.sync()
     assert fem.assemble_scalar(form) == pytest.approx(4.0 * lengths.sum(), rel=1e-13)
@@ -51,7 +51,7 @@ def test_opening_history_from_the_jump_and_growth_keeps_it():
     direction = (np.array([1.2, 0.61]) - np.array([-0.1, 0.43]))
     tip = np.array([-0.1, 0.43]) + (0.725 / direction[0]) * direction
     mesh, space, enrichment = setup(tip)
-    W = space.space
+    W = space.function_space
     w = fem.Function(W)
     c = np.array([0.01, 0.03])
     _, enr = collapse(W.sub(1))
@@ -71,13 +71,15 @@ def test_opening_history_from_the_jump_and_growth_keeps_it():
 
     grown = Crack(np.vstack([enrichment.cut.cracks[0].points, [[1.2, 0.61 + 0.02]]]))
     enrichment2 = Enrichment(space, compute_cut(mesh, grown))
-    carried = history.transfer(enrichment2)
-    assert len(carried.segments) > len(history.segments)
+    before, function = history.values.copy(), history.function
+    history.update(enrichment2)
+    assert history.function is function  # forms compiled with it stay valid
+    assert len(history.segments) > len(before)
     old = {int(c): i for i, c in enumerate(enrichment.interface_cells)}
     for i, cell in enumerate(enrichment2.interface_cells):
         if int(cell) in old:
-            np.testing.assert_array_equal(carried.values[i], history.values[old[int(cell)]])
+            np.testing.assert_array_equal(history.values[i], before[old[int(cell)]])
         else:
-            assert np.all(carried.values[i] == 0.0)
+            assert np.all(history.values[i] == 0.0)
     assert set(old) <= {int(c) for c in enrichment2.interface_cells}
-    assert np.any(history.values > 0)
+    assert np.any(before > 0)

@@ -1,9 +1,9 @@
-"""Interface forms on the crack: length, normal, jump and average, and springs across a crack."""
+"""Crack integrals: length, normal, jump and average, and springs across a crack."""
 
+from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
 import basix.ufl
@@ -15,6 +15,10 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 from unit_square import chord
+
+
+def xfem_form(form, space, enrichment):
+    return xfem.create_form(xfem.compile_form(form, space), enrichment)
 
 
 def setup(degree, angle, n=9, centre=(0.48, 0.53)):
@@ -32,10 +36,11 @@ def setup(degree, angle, n=9, centre=(0.48, 0.53)):
 def test_length_normal_jump_and_average(degree, angle):
     mesh, space, enrichment, centre, t = setup(degree, angle)
     n = np.array([-t[1], t[0]])
-    W = space.space
+    W = space.function_space
     w = fem.Function(W)
-    (u,), (jump,) = space.split(w)
-    normal = ufl.FacetNormal(mesh)
+    (u,), _ = space.split(w)
+    normal = xfem.crack_normal(mesh)
+    dGamma = xfem.crack_measure(mesh)
     s0, s1 = chord(centre, t)
     length = s1 - s0
     # û_i = f(x_i) + H(x_i) c and ũ_i = c (as in the patch test): u⁻ = f, u⁺ = f + c.
@@ -48,16 +53,30 @@ def test_length_normal_jump_and_average(degree, angle):
     w.x.array[enr] = np.where(enrichment.active[0][:, None], c, 0.0).ravel()
 
     def integral(expr):
-        return fem.assemble_scalar(xfem_form(None, enrichment, interface=expr * ufl.ds))
+        return fem.assemble_scalar(xfem_form(expr * dGamma, space, enrichment))
 
     assert integral(fem.Constant(mesh, 1.0)) == pytest.approx(length, rel=1e-12)
+    # FacetArea on a crack is the length of each segment, so its reciprocal integrates to the
+    # number of segments (one per cell that holds the crack).
+    assert integral(1 / ufl.FacetArea(mesh)("+")) == pytest.approx(len(enrichment.interface_cells),
+                                                              rel=1e-12)
     midpoint = centre + 0.5 * (s0 + s1) * t
+    # A DG0 coefficient read on both faces (it is the parent cell's value), next to P1/P2 ones:
+    # its slot in the packed two-sided data must not be confused with the field's.
+    h = xfem.parent_cell_size(mesh)
+    h_min = float(h.x.array.min())
+    assert np.ptp(h.x.array) == pytest.approx(0.0, abs=1e-14)
     for k in range(2):
         assert integral(normal[k]) == pytest.approx(n[k] * length, rel=1e-12, abs=1e-13)
-        assert integral(jump[k]) == pytest.approx(c[k] * length, rel=1e-12)
+        assert integral(xfem.jump(u)[k]) == pytest.approx(c[k] * length, rel=1e-12)
+        assert integral(u("-")[k] * h("-") / h_min) == pytest.approx(
+            (grad_f @ midpoint)[k] * length, rel=1e-11)
         # ⟨u⟩ = f + c/2 on the crack; f is affine, so ∫ f ds = f(chord midpoint) × length.
         expected = (grad_f @ midpoint + 0.5 * c)[k] * length
-        assert integral(u[k]) == pytest.approx(expected, rel=1e-11)
+        assert integral(xfem.avg(u)[k] * h("+") / h_min) == pytest.approx(expected, rel=1e-11)
+        # ∇u is grad_f on both faces
+        assert integral(xfem.avg(ufl.grad(u))[k, 1]) == pytest.approx(grad_f[k, 1] * length,
+                                                                      rel=1e-11, abs=1e-13)
 
 
 @pytest.mark.parametrize("degree", [1, 2])
@@ -66,12 +85,13 @@ def test_springs_across_a_crack_in_a_bar(degree):
     spring. With ν = 0 and free top and bottom, u_x is affine on each side, jumping by F/k."""
     mesh, space, enrichment, centre, t = setup(degree, np.pi / 2, n=8, centre=(0.47, 0.5))
     E, k, delta = 1.0, 3.0, 0.01
-    W = space.space
-    (u,), (jump_u,) = space.split(ufl.TrialFunction(W))
-    (v,), (jump_v,) = space.split(ufl.TestFunction(W))
+    W = space.function_space
+    (u,), _ = space.split(ufl.TrialFunction(W))
+    (v,), _ = space.split(ufl.TestFunction(W))
     spring = fem.Constant(mesh, k)
     bulk = ufl.inner(E * ufl.sym(ufl.grad(u)), ufl.grad(v)) * ufl.dx  # 2μ = E when ν = 0
-    a = xfem_form(bulk, enrichment, interface=spring * ufl.inner(jump_u, jump_v) * ufl.ds)
+    springs = spring * ufl.inner(xfem.jump(u), xfem.jump(v)) * xfem.crack_measure(mesh)
+    a = xfem_form(bulk + springs, space, enrichment)
     A = fem.assemble_matrix(a).to_scipy().tocsr()
 
     def dofs(sub, marker):
@@ -113,13 +133,14 @@ def test_crack_field_lives_on_the_crack():
                basix.ufl.element("P", "triangle", 1)], crack_fields=[1])
     assert space.enriched == (0,) and space.crack_fields == (1,)
     enrichment = Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     (_, mu_d), _ = space.split(ufl.TrialFunction(W))
     (_, eta), _ = space.split(ufl.TestFunction(W))
     x = ufl.SpatialCoordinate(mesh)
     g = 0.3 + 0.7 * (x[0] * t[0] + x[1] * t[1])  # linear along the crack
-    a = xfem_form(None, enrichment, interface=mu_d * eta * ufl.ds)
-    L = xfem_form(None, enrichment, interface=g * eta * ufl.ds)
+    dGamma = xfem.crack_measure(mesh)
+    a = xfem_form(mu_d("+") * eta("+") * dGamma, space, enrichment)
+    L = xfem_form(g("+") * xfem.avg(eta) * dGamma, space, enrichment)
     A = fem.assemble_matrix(a).to_scipy().tocsr()
     b = fem.assemble_vector(L).array
     fixed = np.unique(np.concatenate([bc.dof_indices()[0] for bc in enrichment.bcs]))

@@ -61,7 +61,7 @@ def test_neo_hookean_with_a_crack_converges_to_the_exact_field(degree):
     space = create_enriched_functionspace(
         mesh, [basix.ufl.element("P", "triangle", degree, shape=(2,))])
     enrichment = Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     w = fem.Function(W)
     (u,), _ = space.split(w)
     (v,), _ = space.split(ufl.TestFunction(W))

@@ -49,7 +49,7 @@ def test_patch_test_reproduces_affine_fields_with_a_jump(degree, angle):
     element = basix.ufl.element("P", "triangle", degree, shape=(2,))
     space = create_enriched_functionspace(mesh, [element])
     enrichment = Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     (u,), _ = space.split(ufl.TrialFunction(W))
     (v,), _ = space.split(ufl.TestFunction(W))
     a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx, enrichment)
@@ -114,7 +114,7 @@ def test_two_cracks_and_a_mixed_space():
         mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,)),
                basix.ufl.element("P", "triangle", 1)])
     enrichment = Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     (u, p), _ = space.split(ufl.TrialFunction(W))
     (v, q), _ = space.split(ufl.TestFunction(W))
     a = xfem_form(ufl.inner(sigma(u), ufl.grad(v)) * ufl.dx
@@ -166,7 +166,7 @@ def test_split_mesh_output_carries_the_field_of_each_side(tmp_path):
     space = create_enriched_functionspace(
         mesh, [basix.ufl.element("P", "triangle", 2, shape=(2,))])
     enrichment = Enrichment(space, cut)
-    W = space.space
+    W = space.function_space
     w = fem.Function(W)
     grad, jump = np.array([[0.1, 0.2], [-0.3, 0.05]]), np.array([0.013, -0.021])
     V, std = collapse(W.sub(0))

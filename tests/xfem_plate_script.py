@@ -17,7 +17,7 @@ from test_xfem_conforming import MOUTH, PlateProblem, edge_crack
 comm = MPI.COMM_WORLD
 mesh = dolfinx.mesh.create_unit_square(comm, 16, 16)
 plate = PlateProblem(mesh, edge_crack())
-space, enrichment, W = plate.space, plate.enrichment, plate.space.space
+space, enrichment, W = plate.space, plate.enrichment, plate.space.function_space
 w = plate.solve()
 (uh,), _ = space.split(w)
 energy = comm.allreduce(plate.energy(w))

@@ -16,6 +16,7 @@ __all__ = [
     "first_piola_kirchhoff",
     "fixed_charge_density",
     "osmotic_pressure",
+    "plane_strain_deformation_gradient",
     "swelling_residual",
     "total_stress",
 ]
@@ -23,7 +24,11 @@ __all__ = [
 
 def deformation_gradient(u):
     """3×3 deformation gradient F = I + ∇₀u of a 2D displacement, plane strain (F₃₃ = 1)."""
-    grad_u = ufl.grad(u)
+    return plane_strain_deformation_gradient(ufl.grad(u))
+
+
+def plane_strain_deformation_gradient(grad_u):
+    """3×3 F = I + ∇₀u from a 2×2 displacement gradient (F₃₃ = 1), e.g. a mean on a crack."""
     return ufl.as_matrix([
         [1 + grad_u[0, 0], grad_u[0, 1], 0],
         [grad_u[1, 0], 1 + grad_u[1, 1], 0],

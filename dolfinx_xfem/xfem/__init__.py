@@ -4,16 +4,29 @@ A typical set-up reads like dolfinx::
 
     from dolfinx_xfem import xfem
 
-    cut = xfem.compute_cut(mesh, xfem.Crack(points))
     space = xfem.create_enriched_functionspace(mesh, [element])
-    enrichment = xfem.Enrichment(space, cut)
-    a = xfem.form(bulk_ufl_form, enrichment, interface=crack_ufl_form)
+    enrichment = xfem.Enrichment(space, xfem.compute_cut(mesh, xfem.Crack(points)))
+    dGamma = xfem.crack_measure(mesh)
+    compiled = xfem.compile_form(bulk * ufl.dx + crack * dGamma, space)   # once
+    a = xfem.create_form(compiled, enrichment)                           # per crack state
 """
 
 from dolfinx_xfem.xfem.crack import Crack
 from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, snap_tips_to_edges
 from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form
+from dolfinx_xfem.xfem.forms import (
+    CompiledForm,
+    CrackSubdomains,
+    Form,
+    avg,
+    compile_form,
+    crack_measure,
+    crack_normal,
+    create_form,
+    form,
+    jump,
+    parent_cell_size,
+)
 from dolfinx_xfem.xfem.history import InterfaceHistory
 from dolfinx_xfem.xfem.matrices import create_matrix
 from dolfinx_xfem.xfem.output import (
@@ -22,22 +35,34 @@ from dolfinx_xfem.xfem.output import (
     gather_split_grid,
     plot_crack_paths,
 )
+from dolfinx_xfem.xfem.problem import NonlinearProblem
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_functionspace
 
 __all__ = [
     "GEOMETRIC_TOLERANCE",
+    "CompiledForm",
     "Crack",
+    "CrackSubdomains",
     "CutData",
     "EnrichedFunctionSpace",
     "Enrichment",
+    "Form",
     "InterfaceHistory",
+    "NonlinearProblem",
     "SplitVTXWriter",
+    "avg",
+    "compile_form",
     "compute_cut",
+    "crack_measure",
+    "crack_normal",
     "create_enriched_functionspace",
+    "create_form",
     "create_matrix",
     "create_split_grid",
     "form",
     "gather_split_grid",
+    "jump",
+    "parent_cell_size",
     "plot_crack_paths",
     "snap_tips_to_edges",
 ]

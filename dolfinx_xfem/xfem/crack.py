@@ -22,10 +22,13 @@ class Crack:
     Args:
         points: (n, 2) vertices of the polyline, n >= 2, in order from ``start`` to ``end``.
         name: a label for messages and output.
+        tag: the crack's subdomain id in a crack measure (:func:`~dolfinx_xfem.xfem.forms.
+            crack_measure`), so that cracks can carry different laws.
     """
 
     points: np.ndarray
     name: str = "crack"
+    tag: int = 1
 
     def __post_init__(self):
         pts = np.array(self.points, dtype=np.float64)
@@ -38,6 +41,8 @@ class Crack:
         if np.any(lengths <= 1e-14 * max(1.0, float(np.max(np.abs(pts))))):
             raise ValueError(f"crack '{self.name}': segment(s) {np.nonzero(lengths <= 0)[0]} "
                              "have zero length")
+        if not isinstance(self.tag, int | np.integer) or isinstance(self.tag, bool):
+            raise ValueError(f"crack '{self.name}': tag must be an integer, got {self.tag!r}")
         pts.setflags(write=False)
         object.__setattr__(self, "points", pts)
 
@@ -55,16 +60,16 @@ class Crack:
         """A new crack with a segment appended from the ``end`` (or ``start``) to ``point``."""
         point = np.asarray(point, dtype=np.float64).reshape(1, 2)
         if at == "end":
-            return Crack(np.vstack([self.points, point]), self.name)
+            return dataclasses.replace(self, points=np.vstack([self.points, point]))
         if at == "start":
-            return Crack(np.vstack([point, self.points]), self.name)
+            return dataclasses.replace(self, points=np.vstack([point, self.points]))
         raise ValueError(f"grow: 'at' must be 'start' or 'end', got {at!r}")
 
     def with_end(self, point, at: str) -> Crack:
         """A new crack whose ``start`` or ``end`` point is moved to ``point``."""
         pts = self.points.copy()
         pts[0 if at == "start" else -1] = point
-        return Crack(pts, self.name)
+        return dataclasses.replace(self, points=pts)
 
     def signed_distance(self, x: np.ndarray) -> np.ndarray:
         """Signed distance of points x (m, 2) to the polyline, positive on the normal's side.

@@ -47,13 +47,14 @@ class Enrichment:
         bcs: Dirichlet conditions fixing to zero the enriched unknowns of the other nodes, and
             the crack fields' unknowns away from the cracks.
         interface_cells: owned cells that integrate a crack segment, with
-        interface_pieces, interface_reference, interface_shifts: their pieces (see
-            :meth:`_build_interface`), laid out like ``pieces``.
+        interface_crack: the index of the segment's crack in ``cut.cracks``, and
+        interface_pieces, interface_reference, interface_shifts: the segment's two pieces,
+            '+' then '−' (see :meth:`_build_interface`), laid out like ``pieces``.
     """
 
     def __init__(self, space: EnrichedFunctionSpace, cut: CutData):
         self.space, self.cut = space, cut
-        W = space.space
+        W = space.function_space
         mesh = W.mesh
         num_owned = mesh.topology.index_map(2).size_local
         num_cells = num_owned + mesh.topology.index_map(2).num_ghosts
@@ -149,7 +150,7 @@ class Enrichment:
 
     @staticmethod
     def _zero_inactive(space, subspace: int, inactive: np.ndarray):
-        W = space.space
+        W = space.function_space
         V, to_parent = space.collapsed(subspace)
         bs = V.dofmap.index_map_bs
         nodes = np.nonzero(inactive)[0]
@@ -177,40 +178,41 @@ class Enrichment:
                 pieces = [(tri, int(cut.cell_side[cell]))]
             self.pieces.append(pieces)
             self.reference_pieces.append([reference_coordinates(x, tri) for tri, _ in pieces])
-            self.shifts.append([[np.where(active[dofmap[cell]],
-                                          s - H[dofmap[cell]], 0).astype(np.float64)
-                                 for active, H, dofmap in zip(self.active, self._node_side,
-                                                              self._dofmaps, strict=True)]
-                                for _, s in pieces])
+            self.shifts.append([self._piece_shifts(cell, s) for _, s in pieces])
 
     def _build_interface(self, mesh) -> None:
-        """One piece per owned crack segment, for interface integrals.
+        """Two pieces per owned crack segment, for crack integrals.
 
-        The piece is a triangle on the − side whose facet 0 is the segment, so that its outward
-        normal is the crack normal (towards Ω⁺); its shifts give the average
-        ⟨u⟩ = û + Σ φ_i (½ − H(x_i)) ũ_i on the standard block.
+        Both pieces are triangles whose facet 0 is the segment, parametrised the same way
+        (from its first to its second end), so that their facet quadrature points coincide:
+        the '+' piece lies on Ω⁺ (H = 1) and the '−' piece on Ω⁻, each equilateral, so that
+        the outward normal of the '−' piece is the crack normal N (towards Ω⁺). Their shifts
+        give each face's total field, as for the pieces of a cut cell.
         """
         cut = self.cut
         num_owned = mesh.topology.index_map(2).size_local
         geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
         owned = cut.segment_cell < num_owned
         self.interface_cells = cut.segment_cell[owned].astype(np.int32)
+        self.interface_crack = cut.segment_crack[owned].astype(np.int32)
         if len(np.unique(self.interface_cells)) != len(self.interface_cells):
             raise RuntimeError("a cell holds more than one crack segment")
         self.interface_pieces, self.interface_reference, self.interface_shifts = [], [], []
         for (p, q), cell in zip(cut.segments[owned], self.interface_cells, strict=True):
             t = q - p
-            normal = np.array([-t[1], t[0]])
-            r = 0.5 * (p + q) - 0.5 * np.sqrt(3.0) * normal
-            tri = np.array([r, p, q])
+            apex = 0.5 * np.sqrt(3.0) * np.array([-t[1], t[0]])  # towards Ω⁺
+            mid = 0.5 * (p + q)
+            pieces = [(np.array([mid + apex, p, q]), 1), (np.array([mid - apex, p, q]), 0)]
             x = geometry[cell]
-            self.interface_pieces.append([(tri, -1)])
-            self.interface_reference.append([reference_coordinates(x, tri)])
-            self.interface_shifts.append([[np.where(active[dofmap[cell]],
-                                                    0.5 - H[dofmap[cell]], 0.0)
-                                           for active, H, dofmap in zip(
-                                               self.active, self._node_side, self._dofmaps,
-                                               strict=True)]])
+            self.interface_pieces.append(pieces)
+            self.interface_reference.append([reference_coordinates(x, tri) for tri, _ in pieces])
+            self.interface_shifts.append([self._piece_shifts(cell, side) for _, side in pieces])
+
+    def _piece_shifts(self, cell: int, side: int) -> list[np.ndarray]:
+        """Per enriched field, H_piece − H(x_i) of the cell's nodes (0 where not enriched)."""
+        return [np.where(active[dofmap[cell]], side - H[dofmap[cell]], 0).astype(np.float64)
+                for active, H, dofmap in zip(self.active, self._node_side, self._dofmaps,
+                                             strict=True)]
 
     def mouth_dofs(self, field: int, boundary_facets: np.ndarray | None = None) -> np.ndarray:
         """Dofs of sub-space ``field`` on the boundary facets where a crack meets the boundary.
@@ -223,7 +225,7 @@ class Enrichment:
             boundary_facets: consider only these exterior facets (local indices), e.g. those
                 in contact with the bath; a crack that ends on another wall is sealed there.
         """
-        W = self.space.space
+        W = self.space.function_space
         mesh = W.mesh
         mesh.topology.create_connectivity(1, 2)
         mesh.topology.create_connectivity(1, 0)

@@ -34,19 +34,25 @@ class InterfaceHistory:
 
     def __init__(self, enrichment: Enrichment, quadrature_degree: int, name: str = "history",
                  initial: float = 0.0):
-        mesh = enrichment.space.space.mesh
-        self.enrichment, self.quadrature_degree = enrichment, quadrature_degree
+        mesh = enrichment.space.function_space.mesh
+        self.quadrature_degree = quadrature_degree
         self.initial = initial
         points, self.weights = basix.make_quadrature(basix.CellType.interval, quadrature_degree)
         self.points = points[:, 0]
         k = len(self.points) - 1
         self.function = fem.Function(fem.functionspace(mesh, ("DG", k)), name=name)
+        self.interpolation = self._interpolation_matrix(self.function.function_space, k)
+        self._set_state(enrichment)
+
+    def _set_state(self, enrichment: Enrichment) -> None:
+        """Segments of ``enrichment``, all at ``initial``."""
+        mesh = enrichment.space.function_space.mesh
+        self.enrichment = enrichment
         owned = enrichment.cut.segment_cell < mesh.topology.index_map(2).size_local
         self.segments = enrichment.cut.segments[owned]
-        self.values = np.full((len(self.segments), len(self.points)), float(initial))
+        self.values = np.full((len(self.segments), len(self.points)), float(self.initial))
         self.constant = fem.Constant(mesh, np.zeros(max(self.values.size, 1)))
         self.sync()
-        self.interpolation = self._interpolation_matrix(self.function.function_space, k)
 
     def _interpolation_matrix(self, V, k: int) -> np.ndarray:
         """The (T's DG_k nodes × points) matrix from point values to node values.
@@ -90,7 +96,7 @@ class InterfaceHistory:
         field it is the jump (see :meth:`evaluate_jump`).
         """
         space = self.enrichment.space
-        mesh = space.space.mesh
+        mesh = space.function_space.mesh
         V, dofs = space.collapsed(subspace)
         bs = V.dofmap.index_map_bs
         element = V.ufl_element()
@@ -112,12 +118,12 @@ class InterfaceHistory:
     def evaluate_average_gradient(self, w, field: int) -> np.ndarray:
         """(segments, points, bs, 2) gradient of the mean ⟨f⟩ = ½(f⁺ + f⁻) at the points.
 
-        ⟨f⟩ = Σ φ_i (f̂_i + (½ − H(x_i)) f̃_i) (see :class:`~dolfinx_xfem.xfem.Enrichment`),
+        ⟨f⟩ = Σ φ_i (f̂_i + (½ − H(x_i)) f̃_i) (the mean of the two faces' shifts),
         whose gradient is the mean of the faces' gradients.
         """
         enrichment = self.enrichment
         space = enrichment.space
-        mesh = space.space.mesh
+        mesh = space.function_space.mesh
         V, std = space.collapsed(field)
         _, enr = space.collapsed(space.enriched_subspace(field))
         slot = space.enriched.index(field)
@@ -135,30 +141,30 @@ class InterfaceHistory:
             dphi = scalar.basix_element.tabulate(1, X)[1:3, :, :, 0]  # (2, points, nodes)
             dphi = np.einsum("jk,jpa->pak", np.linalg.inv(jacobian), dphi)  # J⁻ᵀ ∇_X φ
             nodes = V.dofmap.list[cell]
-            shift = enrichment.interface_shifts[s][0][slot]
+            plus, minus = enrichment.interface_shifts[s]
+            shift = 0.5 * (plus[slot] + minus[slot])  # ½ − H(x_i) on enriched nodes
             mean = standard[nodes] + shift[:, None] * enriched[nodes]
             out[s] = np.einsum("pak,ab->pbk", dphi, mean)
         return out
 
-    def transfer(self, enrichment: Enrichment) -> "InterfaceHistory":
-        """The history on a new crack state (same mesh).
+    def update(self, enrichment: Enrichment) -> None:
+        """Move to a new crack state (same mesh), in place: :attr:`function` stays the same.
 
         A cell whose segment is unchanged keeps its values; new segments start from
-        ``initial``.
+        ``initial``. Forms that use this history must be created anew (``create_form``).
 
         "Unchanged" allows the end points to move by 1e-3 of the segment's length: where a
         crack grows from a tip on an edge, the old last cell may see a sliver of the new
         segment within the geometric tolerance, which moves its chord a little.
         """
-        new = InterfaceHistory(enrichment, self.quadrature_degree, self.function.name,
-                               self.initial)
         old_cells = {int(c): i for i, c in enumerate(self.enrichment.interface_cells)}
+        old_segments, old_values = self.segments, self.values
+        self._set_state(enrichment)
         for i, cell in enumerate(enrichment.interface_cells):
             j = old_cells.get(int(cell))
             if j is None:
                 continue
-            length = np.linalg.norm(self.segments[j, 1] - self.segments[j, 0])
-            if np.max(np.abs(new.segments[i] - self.segments[j])) <= 1e-3 * length:
-                new.values[i] = self.values[j]
-        new.sync()
-        return new
+            length = np.linalg.norm(old_segments[j, 1] - old_segments[j, 0])
+            if np.max(np.abs(self.segments[i] - old_segments[j])) <= 1e-3 * length:
+                self.values[i] = old_values[j]
+        self.sync()

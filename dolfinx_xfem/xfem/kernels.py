@@ -1,4 +1,4 @@
-"""Numba wrapper kernels: an FFCx kernel called on the pieces of a cut cell.
+"""Numba wrapper kernels: an FFCx kernel called on the pieces of a cut cell or across a crack.
 
 For every piece T (sub-triangle, or the whole cell) of an XFEM cell K, the wrapper maps the
 parent's local unknowns to T's with a transfer matrix M_T and calls the FFCx kernel of the
@@ -13,12 +13,19 @@ standard block of a field also receives the enriched unknowns, weighted by the s
 (H_T − H(x_i)) of each node, so that T sees the total field û + Σ φ_i (H_T − H(x_i)) ũ_i;
 the enriched block itself is mapped by B.
 
+Across a crack the wrapper calls an FFCx *interior-facet* kernel once per crack segment, with
+two pieces whose facet 0 is the segment: the '+' piece on Ω⁺ (restriction 0) and the '−'
+piece on Ω⁻ (restriction 1). The two sides' transfer matrices are stacked,
+M = [M_+; M_−], so that ``u('+')``, ``u('-')`` and ``jump(u)`` in the UFL form are the faces'
+total fields.
+
 Nothing physical happens here: the numbers come from the FFCx kernel of the user's form.
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 
 import numba
 import numpy as np
@@ -26,12 +33,18 @@ from ffcx.codegeneration.utils import get_void_pointer, numba_ufcx_kernel_signat
 from numba.core import types as nbtypes
 from numba.extending import intrinsic
 
-__all__ = ["SpaceTable", "build_cell_wrapper"]
+__all__ = ["KernelLayout", "SpaceTable", "build_wrapper", "compilation_count"]
 
 _DUMMY = np.zeros(1)
 _PTR = ctypes.POINTER(ctypes.c_double)
 _UFCX_KERNEL = ctypes.CFUNCTYPE(None, _PTR, _PTR, _PTR, _PTR, ctypes.POINTER(ctypes.c_int),
                                 ctypes.POINTER(ctypes.c_uint8), ctypes.c_void_p)
+_COMPILATIONS = [0]
+
+
+def compilation_count() -> int:
+    """Number of wrapper kernels compiled by numba in this process (for tests and timings)."""
+    return _COMPILATIONS[0]
 
 
 @intrinsic
@@ -56,6 +69,34 @@ class SpaceTable:
         self.dim = int(dim)
 
 
+@dataclasses.dataclass(frozen=True)
+class KernelLayout:
+    """Where a wrapper finds its data; the same for every crack state of a compiled form.
+
+    Attributes:
+        index_offset: position of the cell's record number (a DG0 coefficient) in the packed
+            coefficients.
+        directory_offset: position, in the packed constants, of the directory: the offsets
+            of the bulk records, the crack records and each history's values (read at run
+            time, so that a crack state of another size needs no new compile).
+        which: 0 for the bulk records, 1 for the crack records.
+        record_size: length of one cell's record.
+        piece_size: length of one piece's block in a record.
+        element_dims: number of nodes of each registered element.
+        b_offsets: where each element's transfer matrix starts in a piece block.
+        shift_offsets: where each enriched field's shifts start in a piece block.
+    """
+
+    index_offset: int
+    directory_offset: int
+    which: int
+    record_size: int
+    piece_size: int
+    element_dims: np.ndarray
+    b_offsets: np.ndarray
+    shift_offsets: np.ndarray
+
+
 @numba.njit(cache=True)
 def _transfer(M, rows, piece, element_dims, b_offsets, shift_offsets):
     """Fill M (T's dofs × K's dofs) for one space from the piece record."""
@@ -74,14 +115,11 @@ def _transfer(M, rows, piece, element_dims, b_offsets, shift_offsets):
                             shift_offsets[slot] + i]
 
 
-def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
-                       coefficients: list[tuple[SpaceTable, int, int]],
-                       kernel_coefficient_size: int,
-                       constants: list[tuple[int, int, int]], kernel_constant_size: int,
-                       index_offset: int, directory_offset: int, which: int, record_size: int,
-                       piece_size: int, max_pieces: int, element_dims: np.ndarray,
-                       b_offsets: np.ndarray, shift_offsets: np.ndarray, facet: bool = False,
-                       histories: list[tuple[int, np.ndarray, int]] = ()):
+def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
+                  coefficients: list[tuple[SpaceTable, int, int]], kernel_coefficient_size: int,
+                  constants: list[tuple[int, int, int]], kernel_constant_size: int,
+                  layout: KernelLayout, two_sided: bool = False,
+                  histories: list[tuple[int, np.ndarray, int]] = ()):
     """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
     Args:
@@ -89,31 +127,25 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
         rank: number of arguments of the form.
         arguments: the transfer table of each argument space.
         coefficients: (table, offset in the packed data dolfinx passes, offset in the FFCx
-            kernel's own layout) of each of the kernel's coefficients.
-        kernel_coefficient_size: length of the kernel's own packed coefficients.
+            kernel's own one-sided layout) of each of the kernel's coefficients.
+        kernel_coefficient_size: length of the kernel's own one-sided packed coefficients.
         constants: (offset in dolfinx's packed constants, offset in the kernel's, size).
         kernel_constant_size: length of the kernel's own packed constants.
-        index_offset: position of the cell's record number (a DG0 coefficient) in the packed
-            coefficients.
-        directory_offset: position, in the packed constants, of the directory: the offsets
-            of the bulk records, the interface records and each history's values (read at run
-            time, so that a crack state of another size needs no new compile).
-        which: 0 for the bulk records, 1 for the interface records.
-        record_size: length of one cell's record.
-        piece_size: length of one piece's block in a record.
-        max_pieces: pieces per record.
-        element_dims: number of nodes of each registered element.
-        b_offsets: where each element's transfer matrix starts in a piece block.
-        shift_offsets: where each enriched field's shifts start in a piece block.
-        facet: the FFCx kernel is an exterior-facet kernel, called on facet 0 of each piece
-            (the crack segment).
-        histories: (offset in the kernel's coefficients, interpolation matrix (nodes ×
-            points), slot of its offset in the directory) of each history coefficient: its
-            values on piece k are L @ values[k].
+        layout: where the cut data lie.
+        two_sided: the FFCx kernel is an interior-facet kernel, called once per record with
+            its pieces 0 ('+') and 1 ('−') on facet 0 (the crack segment); otherwise a cell
+            kernel called on every piece.
+        histories: (offset in the kernel's one-sided coefficients, interpolation matrix
+            (nodes × points), slot of its offset in the directory) of each history
+            coefficient: its values on record k are L @ values[k], on both sides.
     """
+    _COMPILATIONS[0] += 1
     kernel = _UFCX_KERNEL(kernel_address)
+    sides = 2 if two_sided else 1
     dims = [t.dim for t in arguments] + [1] * (2 - rank)
     n0, n1 = dims[0], dims[1]
+    rows_T = sides * n0 if rank > 0 else 1
+    cols_T = sides * n1 if rank > 1 else 1
     rows0 = arguments[0].rows if rank > 0 else np.zeros((0, 5), dtype=np.int64)
     rows1 = arguments[1].rows if rank > 1 else np.zeros((0, 5), dtype=np.int64)
     coef_rows = [t.rows for t, _, _ in coefficients]
@@ -126,10 +158,12 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
     const_table = np.array(constants, dtype=np.int64).reshape(-1, 3)
     num_coefficients = len(coefficients)
     max_coef_dim = int(max([1] + [t.dim for t, _, _ in coefficients]))
-    element_dims = np.asarray(element_dims, dtype=np.int64)
-    b_offsets = np.asarray(b_offsets, dtype=np.int64)
-    shift_offsets = np.asarray(shift_offsets, dtype=np.int64)
-    w_size = max(kernel_coefficient_size, 1)
+    element_dims = np.asarray(layout.element_dims, dtype=np.int64)
+    b_offsets = np.asarray(layout.b_offsets, dtype=np.int64)
+    shift_offsets = np.asarray(layout.shift_offsets, dtype=np.int64)
+    index_offset, directory_offset = layout.index_offset, layout.directory_offset
+    which, record_size, piece_size = layout.which, layout.record_size, layout.piece_size
+    w_size = max(sides * kernel_coefficient_size, 1)
     num_histories = len(histories)
     hist_dst = np.array([h[0] for h in histories] + [0], dtype=np.int64)
     hist_src = np.array([h[2] for h in histories] + [0], dtype=np.int64)
@@ -158,42 +192,47 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
             for m in range(const_table[r, 2]):
                 c_T[const_table[r, 1] + m] = c[const_table[r, 0] + m]
         A = numba.carray(A_, (n0, n1))
-        A_T = np.zeros((n0, n1))
-        M0 = np.zeros((n0, n0))
-        M1 = np.zeros((n1, n1))
+        A_T = np.zeros((rows_T, cols_T))
+        M0 = np.zeros((sides * n0, n0))
+        M1 = np.zeros((sides * n1, n1))
         Mc = np.zeros((max_coef_dim, max_coef_dim))
         w_T = np.zeros(w_size)
-        coords = np.zeros((3, 3))
-        facet_index = np.zeros(1, dtype=np.int32)
-        facet_permutation = np.zeros(1, dtype=np.uint8)
-        for p in range(int(record[0])):
-            piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
-            for v in range(3):
-                coords[v, 0] = piece[2 * v]
-                coords[v, 1] = piece[2 * v + 1]
-            for j in range(num_coefficients):
-                n = coef_dims[j]
-                _transfer(Mc[:n, :n], coef_table[coef_row_start[j]:coef_row_start[j + 1]],
-                          piece, element_dims, b_offsets, shift_offsets)
-                for a in range(n):
-                    s = 0.0
-                    for i in range(n):
-                        s += Mc[a, i] * w[coef_src[j] + i]
-                    w_T[coef_dst[j] + a] = s
-            for h in range(num_histories):
-                nr, nc = hist_rows[h], hist_cols[h]
-                src = int(c[directory_offset + 2 + hist_src[h]]) + k * nc
-                for a in range(nr):
-                    s = 0.0
-                    for j in range(nc):
-                        s += hist_L[hist_start[h] + a * nc + j] * c[src + j]
-                    w_T[hist_dst[h] + a] = s
-            if rank > 0:
-                _transfer(M0, rows0, piece, element_dims, b_offsets, shift_offsets)
-            if rank > 1:
-                _transfer(M1, rows1, piece, element_dims, b_offsets, shift_offsets)
+        coords = np.zeros((sides, 3, 3))
+        facet_index = np.zeros(2, dtype=np.int32)
+        facet_permutation = np.zeros(2, dtype=np.uint8)
+        num_calls = 1 if two_sided else int(record[0])
+        for call in range(num_calls):
+            for s in range(sides):
+                p = s if two_sided else call
+                piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
+                for v in range(3):
+                    coords[s, v, 0] = piece[2 * v]
+                    coords[s, v, 1] = piece[2 * v + 1]
+                for j in range(num_coefficients):
+                    n = coef_dims[j]
+                    _transfer(Mc[:n, :n], coef_table[coef_row_start[j]:coef_row_start[j + 1]],
+                              piece, element_dims, b_offsets, shift_offsets)
+                    for a in range(n):
+                        value = 0.0
+                        for i in range(n):
+                            value += Mc[a, i] * w[coef_src[j] + i]
+                        w_T[sides * coef_dst[j] + s * n + a] = value
+                for h in range(num_histories):
+                    nr, nc = hist_rows[h], hist_cols[h]
+                    src = int(c[directory_offset + 2 + hist_src[h]]) + k * nc
+                    for a in range(nr):
+                        value = 0.0
+                        for j in range(nc):
+                            value += hist_L[hist_start[h] + a * nc + j] * c[src + j]
+                        w_T[sides * hist_dst[h] + s * nr + a] = value
+                if rank > 0:
+                    _transfer(M0[s * n0:(s + 1) * n0, :], rows0, piece, element_dims,
+                              b_offsets, shift_offsets)
+                if rank > 1:
+                    _transfer(M1[s * n1:(s + 1) * n1, :], rows1, piece, element_dims,
+                              b_offsets, shift_offsets)
             A_T[:, :] = 0.0
-            if facet:
+            if two_sided:
                 kernel(_data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
                        _data_pointer(coords), _data_pointer(facet_index),
                        _data_pointer(facet_permutation), get_void_pointer(_DUMMY))
@@ -205,23 +244,23 @@ def build_cell_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTabl
                 A[0, 0] += A_T[0, 0]
             elif rank == 1:
                 for i in range(n0):
-                    s = 0.0
-                    for a in range(n0):
-                        s += M0[a, i] * A_T[a, 0]
-                    A[i, 0] += s
+                    value = 0.0
+                    for a in range(rows_T):
+                        value += M0[a, i] * A_T[a, 0]
+                    A[i, 0] += value
             else:
-                tmp = np.zeros((n0, n1))
-                for a in range(n0):
+                tmp = np.zeros((rows_T, n1))
+                for a in range(rows_T):
                     for j in range(n1):
-                        s = 0.0
-                        for b in range(n1):
-                            s += A_T[a, b] * M1[b, j]
-                        tmp[a, j] = s
+                        value = 0.0
+                        for b in range(cols_T):
+                            value += A_T[a, b] * M1[b, j]
+                        tmp[a, j] = value
                 for i in range(n0):
                     for j in range(n1):
-                        s = 0.0
-                        for a in range(n0):
-                            s += M0[a, i] * tmp[a, j]
-                        A[i, j] += s
+                        value = 0.0
+                        for a in range(rows_T):
+                            value += M0[a, i] * tmp[a, j]
+                        A[i, j] += value
 
     return wrapper

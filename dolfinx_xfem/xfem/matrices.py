@@ -45,7 +45,7 @@ def create_matrix(enrichment: Enrichment) -> PETSc.Mat:
     Rebuild it when the crack state changes (a new enrichment).
     """
     space = enrichment.space
-    W = space.space
+    W = space.function_space
     mesh = W.mesh
     if W.dofmap.index_map_bs != 1:
         raise NotImplementedError("create_matrix expects a mixed (unblocked) enriched space")

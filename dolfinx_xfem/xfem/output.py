@@ -35,7 +35,7 @@ def create_split_grid(enrichment: Enrichment, w, field: int = 0):
         cells; gather them for a picture of the whole mesh.
     """
     space = enrichment.space
-    W = space.space
+    W = space.function_space
     mesh = W.mesh
     V, std_map = space.collapsed(field)
     bs = V.dofmap.index_map_bs
@@ -77,7 +77,7 @@ def gather_split_grid(enrichment: Enrichment, w, displacement_field: int,
     """
     import pyvista
 
-    comm = enrichment.space.space.mesh.comm
+    comm = enrichment.space.function_space.mesh.comm
     points, triangles, u = create_split_grid(enrichment, w, displacement_field)
     values = {name: create_split_grid(enrichment, w, field)[2][:, 0]
               for name, field in scalars.items()}
@@ -140,7 +140,7 @@ class SplitVTXWriter:
 
     def __init__(self, enrichment: Enrichment, w, fields: dict[str, int], filename):
         self.enrichment, self.w, self.fields = enrichment, w, dict(fields)
-        comm = enrichment.space.space.mesh.comm
+        comm = enrichment.space.function_space.mesh.comm
         points, triangles, _ = create_split_grid(enrichment, w, next(iter(self.fields.values())))
         offset = comm.exscan(len(points)) or 0
         domain = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
@@ -156,7 +156,7 @@ class SplitVTXWriter:
         original = self.mesh.geometry.input_global_indices - offset
         nodes = self.mesh.geometry.dofmaps[0]
         self.functions, self._maps = [], []
-        W = enrichment.space.space
+        W = enrichment.space.function_space
         for name, field in self.fields.items():
             shape = W.sub(field).ufl_element().reference_value_shape
             V = fem.functionspace(self.mesh, ("Lagrange", 1, tuple(shape)))

@@ -33,7 +33,7 @@ class EnrichedFunctionSpace:
     """A mixed space of standard fields and the enriched copies of some of them.
 
     Attributes:
-        space: the dolfinx FunctionSpace (mixed element).
+        function_space: the dolfinx FunctionSpace (mixed element) of all the fields.
         num_fields: number of standard fields m; sub-space i < m is field i.
         enriched: indices of the enriched fields; sub-space m + k is the copy of
             ``enriched[k]``.
@@ -42,7 +42,7 @@ class EnrichedFunctionSpace:
             cells are fixed to zero; use them in interface forms.
     """
 
-    space: fem.FunctionSpace
+    function_space: fem.FunctionSpace
     num_fields: int
     enriched: tuple[int, ...]
     crack_fields: tuple[int, ...] = ()
@@ -51,7 +51,7 @@ class EnrichedFunctionSpace:
     def collapsed(self, subspace: int):
         """(collapsed space, dof map into the mixed space) of a sub-space, computed once."""
         if subspace not in self._collapsed:
-            self._collapsed[subspace] = collapse(self.space.sub(subspace))
+            self._collapsed[subspace] = collapse(self.function_space.sub(subspace))
         return self._collapsed[subspace]
 
     def enriched_subspace(self, field: int) -> int:
