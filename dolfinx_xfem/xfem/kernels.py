@@ -24,21 +24,16 @@ Nothing physical happens here: the numbers come from the FFCx kernel of the user
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 
 import numba
 import numpy as np
-from ffcx.codegeneration.utils import get_void_pointer, numba_ufcx_kernel_signature
+from ffcx.codegeneration.utils import numba_ufcx_kernel_signature
 from numba.core import types as nbtypes
 from numba.extending import intrinsic
 
 __all__ = ["KernelLayout", "SpaceTable", "build_wrapper", "compilation_count"]
 
-_DUMMY = np.zeros(1)
-_PTR = ctypes.POINTER(ctypes.c_double)
-_UFCX_KERNEL = ctypes.CFUNCTYPE(None, _PTR, _PTR, _PTR, _PTR, ctypes.POINTER(ctypes.c_int),
-                                ctypes.POINTER(ctypes.c_uint8), ctypes.c_void_p)
 _COMPILATIONS = [0]
 
 
@@ -122,6 +117,10 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
                   histories: list[tuple[int, np.ndarray, int]] = ()):
     """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
+    The work is done by one generic function, compiled once and cached on disk by numba; the
+    wrapper is a small cfunc that passes it this kernel's address and tables, so that a new
+    form costs a fraction of a second, not a full compile.
+
     Args:
         kernel_address: address of the FFCx ``tabulate_tensor_float64``.
         rank: number of arguments of the form.
@@ -140,127 +139,154 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
             coefficient: its values on record k are L @ values[k], on both sides.
     """
     _COMPILATIONS[0] += 1
-    kernel = _UFCX_KERNEL(kernel_address)
-    sides = 2 if two_sided else 1
     dims = [t.dim for t in arguments] + [1] * (2 - rank)
-    n0, n1 = dims[0], dims[1]
-    rows_T = sides * n0 if rank > 0 else 1
-    cols_T = sides * n1 if rank > 1 else 1
     rows0 = arguments[0].rows if rank > 0 else np.zeros((0, 5), dtype=np.int64)
     rows1 = arguments[1].rows if rank > 1 else np.zeros((0, 5), dtype=np.int64)
     coef_rows = [t.rows for t, _, _ in coefficients]
-    coef_dims = np.array([t.dim for t, _, _ in coefficients] + [0], dtype=np.int64)
-    coef_src = np.array([o for _, o, _ in coefficients] + [0], dtype=np.int64)
-    coef_dst = np.array([o for _, _, o in coefficients] + [0], dtype=np.int64)
-    coef_row_start = np.cumsum([0] + [len(r) for r in coef_rows]).astype(np.int64)
     coef_table = (np.concatenate(coef_rows) if coef_rows else
                   np.zeros((0, 5), dtype=np.int64)).astype(np.int64)
+    # coefficient j: dim, offset in dolfinx's data, offset in the kernel's, first table row
+    coef_info = np.array([[t.dim, src, dst, 0] for t, src, dst in coefficients] + [[0, 0, 0, 0]],
+                         dtype=np.int64)
+    coef_info[:, 3] = np.cumsum([0] + [len(r) for r in coef_rows])
     const_table = np.array(constants, dtype=np.int64).reshape(-1, 3)
-    num_coefficients = len(coefficients)
-    max_coef_dim = int(max([1] + [t.dim for t, _, _ in coefficients]))
+    # history h: offset in the kernel's data, directory slot, rows, columns, start in hist_L
+    hist_info = np.array([[h[0], h[2], h[1].shape[0], h[1].shape[1], 0] for h in histories]
+                         + [[0, 0, 0, 0, 0]], dtype=np.int64)
+    hist_info[:, 4] = np.cumsum([0] + [h[1].size for h in histories])
+    hist_L = np.concatenate([h[1].ravel() for h in histories] + [np.zeros(1)])
+    sizes = np.array([
+        rank, dims[0], dims[1], 2 if two_sided else 1, len(coefficients),
+        int(max([1] + [t.dim for t, _, _ in coefficients])),
+        max(kernel_coefficient_size, 1), max(kernel_constant_size, 1), len(histories),
+        layout.index_offset, layout.directory_offset, layout.which, layout.record_size,
+        layout.piece_size], dtype=np.int64)
     element_dims = np.asarray(layout.element_dims, dtype=np.int64)
     b_offsets = np.asarray(layout.b_offsets, dtype=np.int64)
     shift_offsets = np.asarray(layout.shift_offsets, dtype=np.int64)
-    index_offset, directory_offset = layout.index_offset, layout.directory_offset
-    which, record_size, piece_size = layout.which, layout.record_size, layout.piece_size
-    w_size = max(sides * kernel_coefficient_size, 1)
-    num_histories = len(histories)
-    hist_dst = np.array([h[0] for h in histories] + [0], dtype=np.int64)
-    hist_src = np.array([h[2] for h in histories] + [0], dtype=np.int64)
-    hist_rows = np.array([h[1].shape[0] for h in histories] + [0], dtype=np.int64)
-    hist_cols = np.array([h[1].shape[1] for h in histories] + [0], dtype=np.int64)
-    hist_start = np.cumsum([0] + [h[1].size for h in histories]).astype(np.int64)
-    hist_L = np.concatenate([h[1].ravel() for h in histories] + [np.zeros(1)])
-    c_size = max(kernel_constant_size, 1)
+    address = np.int64(kernel_address)
 
     @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
-        w = numba.carray(w_, (index_offset + 1,))
-        k = int(w[index_offset])
-        directory = numba.carray(c_, (directory_offset + 2 + num_histories,))
-        start = int(directory[directory_offset + which]) + k * record_size
-        extent = start + record_size
-        for r in range(const_table.shape[0]):
-            extent = max(extent, const_table[r, 0] + const_table[r, 2])
-        for h in range(num_histories):
-            extent = max(extent, int(directory[directory_offset + 2 + hist_src[h]])
-                         + (k + 1) * hist_cols[h])
-        c = numba.carray(c_, (extent,))
-        record = c[start:start + record_size]
-        c_T = np.zeros(c_size)
-        for r in range(const_table.shape[0]):
-            for m in range(const_table[r, 2]):
-                c_T[const_table[r, 1] + m] = c[const_table[r, 0] + m]
-        A = numba.carray(A_, (n0, n1))
-        A_T = np.zeros((rows_T, cols_T))
-        M0 = np.zeros((sides * n0, n0))
-        M1 = np.zeros((sides * n1, n1))
-        Mc = np.zeros((max_coef_dim, max_coef_dim))
-        w_T = np.zeros(w_size)
-        coords = np.zeros((sides, 3, 3))
-        facet_index = np.zeros(2, dtype=np.int32)
-        facet_permutation = np.zeros(2, dtype=np.uint8)
-        num_calls = 1 if two_sided else int(record[0])
-        for call in range(num_calls):
-            for s in range(sides):
-                p = s if two_sided else call
-                piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
-                for v in range(3):
-                    coords[s, v, 0] = piece[2 * v]
-                    coords[s, v, 1] = piece[2 * v + 1]
-                for j in range(num_coefficients):
-                    n = coef_dims[j]
-                    _transfer(Mc[:n, :n], coef_table[coef_row_start[j]:coef_row_start[j + 1]],
-                              piece, element_dims, b_offsets, shift_offsets)
-                    for a in range(n):
-                        value = 0.0
-                        for i in range(n):
-                            value += Mc[a, i] * w[coef_src[j] + i]
-                        w_T[sides * coef_dst[j] + s * n + a] = value
-                for h in range(num_histories):
-                    nr, nc = hist_rows[h], hist_cols[h]
-                    src = int(c[directory_offset + 2 + hist_src[h]]) + k * nc
-                    for a in range(nr):
-                        value = 0.0
-                        for j in range(nc):
-                            value += hist_L[hist_start[h] + a * nc + j] * c[src + j]
-                        w_T[sides * hist_dst[h] + s * nr + a] = value
-                if rank > 0:
-                    _transfer(M0[s * n0:(s + 1) * n0, :], rows0, piece, element_dims,
-                              b_offsets, shift_offsets)
-                if rank > 1:
-                    _transfer(M1[s * n1:(s + 1) * n1, :], rows1, piece, element_dims,
-                              b_offsets, shift_offsets)
-            A_T[:, :] = 0.0
-            if two_sided:
-                kernel(_data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
-                       _data_pointer(coords), _data_pointer(facet_index),
-                       _data_pointer(facet_permutation), get_void_pointer(_DUMMY))
-            else:
-                kernel(_data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
-                       _data_pointer(coords), local_index_, permutation_,
-                       get_void_pointer(_DUMMY))
-            if rank == 0:
-                A[0, 0] += A_T[0, 0]
-            elif rank == 1:
-                for i in range(n0):
-                    value = 0.0
-                    for a in range(rows_T):
-                        value += M0[a, i] * A_T[a, 0]
-                    A[i, 0] += value
-            else:
-                tmp = np.zeros((rows_T, n1))
-                for a in range(rows_T):
-                    for j in range(n1):
-                        value = 0.0
-                        for b in range(cols_T):
-                            value += A_T[a, b] * M1[b, j]
-                        tmp[a, j] = value
-                for i in range(n0):
-                    for j in range(n1):
-                        value = 0.0
-                        for a in range(rows_T):
-                            value += M0[a, i] * tmp[a, j]
-                        A[i, j] += value
+        _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, coef_info,
+             coef_table, const_table, hist_info, hist_L, element_dims, b_offsets,
+             shift_offsets)
 
     return wrapper
+
+
+@intrinsic
+def _call_kernel(typingctx, address, A, w, c, coords, local_index, permutation):
+    """Call the ufcx kernel at ``address`` (custom data: a null pointer, unused by FFCx)."""
+    signature = nbtypes.void(address, A, w, c, coords, local_index, permutation)
+
+    def codegen(context, builder, sig, args):
+        from llvmlite import ir
+
+        void_pointer = ir.IntType(8).as_pointer()
+        argument_types = [a.type for a in args[1:]] + [void_pointer]
+        function_type = ir.FunctionType(ir.VoidType(), argument_types)
+        kernel = builder.inttoptr(args[0], function_type.as_pointer())
+        builder.call(kernel, list(args[1:]) + [ir.Constant(void_pointer, None)])
+        return context.get_dummy_value()
+
+    return signature, codegen
+
+
+@numba.njit(cache=True)
+def _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, coef_info,
+         coef_table, const_table, hist_info, hist_L, element_dims, b_offsets, shift_offsets):
+    """The wrapper's work (see :func:`build_wrapper`): transfer, call, transfer back."""
+    rank, n0, n1, sides = sizes[0], sizes[1], sizes[2], sizes[3]
+    num_coefficients, max_coef_dim, w_size, c_size = sizes[4], sizes[5], sizes[6], sizes[7]
+    num_histories, index_offset, directory_offset = sizes[8], sizes[9], sizes[10]
+    which, record_size, piece_size = sizes[11], sizes[12], sizes[13]
+    two_sided = sides == 2
+    rows_T = sides * n0 if rank > 0 else 1
+    cols_T = sides * n1 if rank > 1 else 1
+    w = numba.carray(w_, (index_offset + 1,))
+    k = int(w[index_offset])
+    directory = numba.carray(c_, (directory_offset + 2 + num_histories,))
+    start = int(directory[directory_offset + which]) + k * record_size
+    extent = start + record_size
+    for r in range(const_table.shape[0]):
+        extent = max(extent, const_table[r, 0] + const_table[r, 2])
+    for h in range(num_histories):
+        extent = max(extent, int(directory[directory_offset + 2 + hist_info[h, 1]])
+                     + (k + 1) * hist_info[h, 3])
+    c = numba.carray(c_, (extent,))
+    record = c[start:start + record_size]
+    c_T = np.zeros(c_size)
+    for r in range(const_table.shape[0]):
+        for m in range(const_table[r, 2]):
+            c_T[const_table[r, 1] + m] = c[const_table[r, 0] + m]
+    A = numba.carray(A_, (n0, n1))
+    A_T = np.zeros((rows_T, cols_T))
+    M0 = np.zeros((sides * n0, n0))
+    M1 = np.zeros((sides * n1, n1))
+    Mc = np.zeros((max_coef_dim, max_coef_dim))
+    w_T = np.zeros(sides * w_size)
+    coords = np.zeros((sides, 3, 3))
+    facet_index = np.zeros(2, dtype=np.int32)
+    facet_permutation = np.zeros(2, dtype=np.uint8)
+    num_calls = 1 if two_sided else int(record[0])
+    for call in range(num_calls):
+        for s in range(sides):
+            p = s if two_sided else call
+            piece = record[1 + p * piece_size:1 + (p + 1) * piece_size]
+            for v in range(3):
+                coords[s, v, 0] = piece[2 * v]
+                coords[s, v, 1] = piece[2 * v + 1]
+            for j in range(num_coefficients):
+                n, src, dst = coef_info[j, 0], coef_info[j, 1], coef_info[j, 2]
+                _transfer(Mc[:n, :n], coef_table[coef_info[j, 3]:coef_info[j + 1, 3]],
+                          piece, element_dims, b_offsets, shift_offsets)
+                for a in range(n):
+                    value = 0.0
+                    for i in range(n):
+                        value += Mc[a, i] * w[src + i]
+                    w_T[sides * dst + s * n + a] = value
+            for h in range(num_histories):
+                dst, nr, nc, L0 = hist_info[h, 0], hist_info[h, 2], hist_info[h, 3], hist_info[h, 4]
+                src = int(c[directory_offset + 2 + hist_info[h, 1]]) + k * nc
+                for a in range(nr):
+                    value = 0.0
+                    for j in range(nc):
+                        value += hist_L[L0 + a * nc + j] * c[src + j]
+                    w_T[sides * dst + s * nr + a] = value
+            if rank > 0:
+                _transfer(M0[s * n0:(s + 1) * n0, :], rows0, piece, element_dims, b_offsets,
+                          shift_offsets)
+            if rank > 1:
+                _transfer(M1[s * n1:(s + 1) * n1, :], rows1, piece, element_dims, b_offsets,
+                          shift_offsets)
+        A_T[:, :] = 0.0
+        if two_sided:
+            _call_kernel(address, _data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
+                         _data_pointer(coords), _data_pointer(facet_index),
+                         _data_pointer(facet_permutation))
+        else:
+            _call_kernel(address, _data_pointer(A_T), _data_pointer(w_T), _data_pointer(c_T),
+                         _data_pointer(coords), local_index_, permutation_)
+        if rank == 0:
+            A[0, 0] += A_T[0, 0]
+        elif rank == 1:
+            for i in range(n0):
+                value = 0.0
+                for a in range(rows_T):
+                    value += M0[a, i] * A_T[a, 0]
+                A[i, 0] += value
+        else:
+            tmp = np.zeros((rows_T, n1))
+            for a in range(rows_T):
+                for j in range(n1):
+                    value = 0.0
+                    for b in range(cols_T):
+                        value += A_T[a, b] * M1[b, j]
+                    tmp[a, j] = value
+            for i in range(n0):
+                for j in range(n1):
+                    value = 0.0
+                    for a in range(rows_T):
+                        value += M0[a, i] * tmp[a, j]
+                    A[i, j] += value
