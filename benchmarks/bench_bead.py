@@ -99,19 +99,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
-def crack_options(study, cracked: bool) -> dict:
-    """Keywords of create_bead_problem for the initial crack of demos/demo_cracked_bead.py."""
+def with_crack(study, cracked: bool):
+    """The study with the initial crack of demos/cracked_bead.toml (45°, through the shell)."""
     if not cracked:
-        return {}
-    from dolfinx_xfem.meshes import RadialSlit
-    from dolfinx_xfem.physics.cohesive import CohesiveLaw
+        return study
+    from dolfinx_xfem.bead import BeadCrack, BeadCracks
 
-    shell = study.materials["shell"]
-    law = CohesiveLaw(ultimate_strength=shell.ultimate_strength,
-                      fracture_toughness=shell.fracture_toughness, contact_stiffness=1e4)
+    import dataclasses
+
     g = study.geometry
-    return {"crack": RadialSlit(45.0, g.outer_radius - g.inner_radius), "cohesive_law": law,
-            "initial_largest_opening": 100 * law.fracture_toughness / law.ultimate_strength}
+    return dataclasses.replace(study, cracks=BeadCracks(
+        initial=[BeadCrack(45.0, g.outer_radius - g.inner_radius)], pre_softened=True,
+        contact_stiffness=1e4))
 
 
 # -- one mesh size, in this process ------------------------------------------------------------
@@ -149,7 +148,7 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
 
         comm.Barrier()
         start = time.perf_counter()
-        problem, _, _ = bead.create_bead_problem(study, comm, **crack_options(study, args.crack))
+        problem, _, _ = bead.create_bead_problem(with_crack(study, args.crack), comm)
         comm.Barrier()
         setup = time.perf_counter() - start
         setup_jit, setup_jit_calls = jit_timer.total, jit_timer.calls

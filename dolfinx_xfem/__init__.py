@@ -7,8 +7,8 @@ from dolfinx_xfem._dolfinx import import_dolfinx, package_version
 
 import_dolfinx()
 
-from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem, CrackFluid  # noqa: E402
 from dolfinx_xfem.materials import Environment, Material, ParameterError  # noqa: E402
+from dolfinx_xfem.models import CrackFluid, CrackModel, GelFields, SwellingModel  # noqa: E402
 from dolfinx_xfem.swelling import (  # noqa: E402
     DisplacementConstraint,
     StepResult,
@@ -26,13 +26,15 @@ __version__ = package_version()
 
 __all__ = [
     "CrackFluid",
-    "CrackedSwellingProblem",
+    "CrackModel",
     "DisplacementConstraint",
     "Environment",
+    "GelFields",
     "Material",
     "ParameterError",
     "StepRecord",
     "StepResult",
+    "SwellingModel",
     "SwellingProblem",
     "TimeStepping",
     "__version__",

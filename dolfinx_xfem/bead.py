@@ -3,28 +3,25 @@
 A disk of core, middle and shell; the centre fixed, the point (R_core, 0) fixed in y; the
 chemical potential on the outer surface ramps from the stress-free value μ₀ = −π(J = 1) to the
 bath value μ_ex over ``loading.ramp_time`` and is then held until swelling equilibrium.
-:func:`run_bead_study` writes VTX fields and a CSV history as it goes, and pictures at the end.
+With ``[[cracks.initial]]`` in the study, the bead has radial XFEM cracks from the surface that
+hold fluid (the paper's initial crack: 45°, through the shell). :func:`run_bead_study` writes
+VTX fields and a CSV history as it goes, and pictures at chosen times and at the end.
 """
 
 from __future__ import annotations
 
 from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem, CrackFluid
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
-from dolfinx_xfem.meshes import (
-    BEAD_CELL_TAGS,
-    BEAD_FACET_TAGS,
-    BeadGeometry,
-    RadialSlit,
-    create_bead_mesh,
-)
+from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
+from dolfinx_xfem.models import CrackFluid, CrackModel
 from dolfinx_xfem.output import HistoryWriter, SwellingVTXOutput
 from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
 from dolfinx_xfem.time_stepping import TimeStepping, linear_ramp, run_time_loop
 
+import csv
 import dataclasses
 import logging
 import pathlib
@@ -34,12 +31,12 @@ import numpy as np
 import ufl
 
 dolfinx = import_dolfinx()
-from dolfinx import fem  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
-__all__ = ["BeadObservables", "BeadResult", "BeadStudy", "Discretisation", "Loading",
-           "OutputOptions", "bead_study_to_toml", "create_bead_problem", "load_bead_study",
-           "radial_crack", "run_bead_study"]
+__all__ = ["BeadCrack", "BeadCracks", "BeadObservables", "BeadResult", "BeadStudy",
+           "Discretisation", "Loading", "OutputOptions", "bead_study_to_toml",
+           "CrackProfileWriter", "create_bead_problem", "load_bead_study", "radial_crack",
+           "run_bead_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -87,6 +84,69 @@ class OutputOptions:
 
 
 @dataclasses.dataclass(slots=True, frozen=True)
+class BeadCrack:
+    """A radial XFEM crack from the outer surface inwards (the mesh does not follow it)."""
+
+    angle_degrees: float = 45.0
+    """Polar angle of the crack, counter-clockwise from the x axis [degrees]."""
+    length: float = 0.05
+    """Radial length from the outer surface [mm] (the tip moves to the far edge of its cell)."""
+
+    def __post_init__(self):
+        check_fields(self, {"angle_degrees": {}, "length": {"low": 0.0}})
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
+class BeadCracks:
+    """The bead's cracks and their physics (docs/model.md, "Crack laws")."""
+
+    initial: list[BeadCrack] = dataclasses.field(default_factory=list)
+    """The cracks at t = 0 (none: the gel without cracks)."""
+    pre_softened: bool = True
+    """Initial cracks carry no cohesion, only contact (κ ≫ G_c/τ_ult); false: fresh cohesive."""
+    cohesive: bool = True
+    """Faces follow their material's cohesive law (eq. 14); false: only the fluid pressure."""
+    contact_stiffness: float = 1.0e4
+    """Penalty stiffness against interpenetration of the faces [MPa/mm]."""
+    shear_stiffness: float = 1.0
+    """d_s, shear stiffness of the unopened crack [MPa/mm]."""
+    initial_opening: float = 1.0e-5
+    """κ₀, opening at which a fresh crack transmits τ_ult [mm]."""
+    contact_smoothing: float = 1.0e-6
+    """δ_c, interpenetration over which the contact penalty sets in [mm]."""
+    fluid_viscosity: float = 1.0e-9
+    """μ_visc of the crack channel's cubic law [MPa·s]."""
+    osmotic_pressure: float = 0.0
+    """π_d of the crack fluid, p_d = μ_d + π_d [MPa]."""
+    leak_off: float = 0.0
+    """C_L of the faces [mm/(MPa·s)]; 0: continuity μ^± = μ_d."""
+    continuity_penalty: float = 50.0
+    """α of the continuity penalty α k/h."""
+    held_at_bath: bool = False
+    """Hold μ_d at the bath value along the whole crack instead of solving the channel."""
+    quadrature_degree: int = 4
+    """Gauss degree on the crack segments."""
+
+    def __post_init__(self):
+        check_fields(self, {"leak_off": {"low": 0.0, "low_open": False},
+                            "quadrature_degree": {"low": 1, "low_open": False}})
+        CrackFluid(self.fluid_viscosity, self.osmotic_pressure, None, self.continuity_penalty)
+        CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
+                    self.contact_smoothing)
+
+    def crack_model(self, materials) -> CrackModel:
+        """The crack model; a pre-softened κ lies 100 × G_c/τ_ult beyond every material's."""
+        law = (CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
+                           self.contact_smoothing) if self.cohesive else None)
+        fluid = CrackFluid(self.fluid_viscosity, self.osmotic_pressure,
+                           self.leak_off if self.leak_off > 0 else None,
+                           self.continuity_penalty, self.held_at_bath)
+        softened = 100 * max(m.fracture_toughness / m.ultimate_strength for m in materials)
+        return CrackModel(law, fluid, self.quadrature_degree,
+                          softened if self.pre_softened else 0.0)
+
+
+@dataclasses.dataclass(slots=True, frozen=True)
 class BeadStudy:
     """Everything that defines one bead computation; defaults are the paper's Table 1."""
 
@@ -101,15 +161,23 @@ class BeadStudy:
     time: TimeStepping = TimeStepping(end_time=1000.0, max_step=50.0, equilibrium_tolerance=1e-4)
     discretisation: Discretisation = Discretisation()
     output: OutputOptions = OutputOptions()
+    cracks: BeadCracks = BeadCracks()
 
     def __post_init__(self):
+        g = self.geometry
+        for crack in self.cracks.initial:
+            if not crack.length < g.outer_radius - g.core_radius:
+                raise ParameterError(f"cracks.initial: length {crack.length} mm must be less "
+                                     f"than outer_radius - core_radius = "
+                                     f"{g.outer_radius - g.core_radius} mm")
         if set(self.materials) != set(BEAD_CELL_TAGS):
             raise ParameterError(f"BeadStudy.materials needs exactly the regions "
                                  f"{sorted(BEAD_CELL_TAGS)}, got {sorted(self.materials)}")
 
 
 _SECTIONS = {"geometry": BeadGeometry, "environment": Environment, "loading": Loading,
-             "time": TimeStepping, "discretisation": Discretisation, "output": OutputOptions}
+             "time": TimeStepping, "discretisation": Discretisation, "output": OutputOptions,
+             "cracks": BeadCracks}
 
 
 def load_bead_study(path: str | pathlib.Path) -> BeadStudy:
@@ -143,24 +211,14 @@ def bead_study_to_toml(study: BeadStudy) -> str:
     return to_toml({f.name: getattr(study, f.name) for f in dataclasses.fields(study)})
 
 
-def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: dict | None = None,
-                        *, crack: RadialSlit | None = None,
-                        cohesive_law: CohesiveLaw | None = None,
-                        crack_fluid: CrackFluid | None = None,
-                        initial_largest_opening: float = 0.0):
-    """Mesh the bead and set up its swelling problem.
+def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD,
+                        petsc_options: dict | None = None):
+    """Mesh the bead and set up its swelling problem, with the study's cracks if it has any.
 
     Args:
         study: the bead study.
         comm: communicator of the mesh.
         petsc_options: SNES/KSP options added to the defaults.
-        crack: an initial radial crack from the surface (the paper's: 45°, the shell's
-            thickness); then the problem is a
-            :class:`~dolfinx_xfem.cracked_swelling.CrackedSwellingProblem`.
-        cohesive_law: the crack's cohesive law (None: faces carry the fluid pressure only).
-        crack_fluid: the crack fluid (default :class:`CrackFluid`).
-        initial_largest_opening: the crack's initial κ (0: a fresh cohesive crack; ≫ G_c/τ_ult:
-            a pre-existing crack without cohesion).
 
     Returns:
         ``(problem, cell_tags, facet_tags)``.
@@ -170,35 +228,34 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD, petsc_options: di
     supports = (locate_point_constraints(mesh, (0.0, 0.0), (0, 1))
                 + locate_point_constraints(mesh, (study.geometry.core_radius, 0.0), (1,)))
     d = study.discretisation
-    args = (mesh, cell_tags, materials, study.environment,
-            facet_tags.find(BEAD_FACET_TAGS["outer"]), supports)
     options = {"displacement_degree": d.displacement_degree,
                "chemical_potential_degree": d.chemical_potential_degree,
                "quadrature_degree": d.quadrature_degree, "petsc_options": petsc_options,
                "petsc_options_prefix": "bead_"}
-    if crack is None:
-        problem = SwellingProblem(*args, **options)
-    else:
-        problem = CrackedSwellingProblem(
-            *args, cracks=[radial_crack(mesh, study.geometry, crack)],
-            cohesive_law=cohesive_law, crack_fluid=crack_fluid,
-            initial_largest_opening=initial_largest_opening, **options)
+    cracks = study.cracks
+    if cracks.initial:
+        options["crack_model"] = cracks.crack_model(study.materials.values())
+        options["cracks"] = [radial_crack(mesh, study.geometry, c, name=f"crack {i}")
+                             for i, c in enumerate(cracks.initial)]
+    problem = SwellingProblem(mesh, cell_tags, materials, study.environment,
+                              facet_tags.find(BEAD_FACET_TAGS["outer"]), supports, **options)
     return problem, cell_tags, facet_tags
 
 
-def radial_crack(mesh, geometry: BeadGeometry, slit: RadialSlit) -> xfem.Crack:
-    """The XFEM crack of a radial slit: from outside the bead in to r = R − length.
+def radial_crack(mesh, geometry: BeadGeometry, crack: BeadCrack,
+                 name: str = "initial") -> xfem.Crack:
+    """The XFEM crack of a radial crack: from outside the bead in to r = R − length.
 
     The tip moves forward to the far edge of its cell (XFEM tips lie on element edges); on the
     polygonal mesh of a circle r = R − length that is a move of about h²/(8 r).
     """
-    theta = np.radians(slit.angle_degrees)
+    theta = np.radians(crack.angle_degrees)
     direction = np.array([np.cos(theta), np.sin(theta)])
     outside = geometry.outer_radius + 2 * geometry.surface_size
-    tip = geometry.outer_radius - slit.length
-    crack, _ = xfem.snap_tips_to_edges(mesh, xfem.Crack([outside * direction, tip * direction],
-                                                        name="initial"))
-    return crack
+    tip = geometry.outer_radius - crack.length
+    snapped, _ = xfem.snap_tips_to_edges(mesh, xfem.Crack([outside * direction, tip * direction],
+                                                          name=name))
+    return snapped
 
 
 def hoop_stress(problem, stress):
@@ -210,11 +267,17 @@ def hoop_stress(problem, stress):
 
 
 class BeadObservables:
-    """Global quantities of the bead's state, compiled once and evaluated after every step."""
+    """Global quantities of the bead's state, compiled once and evaluated after every step.
+
+    With cracks, the integrals see each side's total field on the cut cells; the mean outer
+    radius (a surface integral over cells that cracks reach) and the largest shell hoop stress
+    are then left out of the history.
+    """
 
     def __init__(self, problem, cell_tags, facet_tags):
         mesh = problem.mesh
         self.problem = problem
+        self.cracked = problem.crack_model is not None
         x = ufl.SpatialCoordinate(mesh) + problem.u
         ds_outer = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags,
                                subdomain_id=BEAD_FACET_TAGS["outer"])
@@ -227,29 +290,24 @@ class BeadObservables:
         self._shell_area = problem.assemble_scalar(1.0 * dx_shell)
         dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 4})
         self._area = problem.assemble_scalar(1.0 * dx)
-        self._forms = {
-            "volume": fem.form(ufl.det(problem.deformation_gradient) * dx),
-            "outer_radius": fem.form(ufl.sqrt(ufl.dot(x, x)) * ds_outer),
-            "shell_hoop_effective_stress": fem.form(self.hoop_effective * dx_shell),
-            "shell_hoop_total_stress": fem.form(self.hoop_total * dx_shell),
-        }
-        self._scale = {"volume": 1.0, "outer_radius": self._outer_length,
+        problem.add_quantity("shell_hoop_effective_stress", self.hoop_effective * dx_shell)
+        problem.add_quantity("shell_hoop_total_stress", self.hoop_total * dx_shell)
+        if not self.cracked:
+            problem.add_quantity("outer_radius", ufl.sqrt(ufl.dot(x, x)) * ds_outer)
+        self._scale = {"gel_volume": 1.0, "outer_radius": self._outer_length,
                        "shell_hoop_effective_stress": self._shell_area,
                        "shell_hoop_total_stress": self._shell_area}
         self._shell_cells = cell_tags.find(BEAD_CELL_TAGS["shell"])
         self._shell_cells = self._shell_cells[
             self._shell_cells < mesh.topology.index_map(2).size_local]
         self._max_hoop = problem.expression_at_quadrature_points(self.hoop_effective, 4)
-        self._jacobian = problem.expression_at_quadrature_points(
-            ufl.det(problem.deformation_gradient), 4)
 
     def mean(self, name: str) -> float:
         """Mean over the outer surface (radius) or over the shell's reference area (stresses).
 
-        ``volume`` is the total ∫ J dΩ₀ instead.
+        ``gel_volume`` is the total ∫ J dΩ₀ instead.
         """
-        value = self.problem.mesh.comm.allreduce(fem.assemble_scalar(self._forms[name]), MPI.SUM)
-        return value / self._scale[name]
+        return self.problem.quantity(name) / self._scale[name]
 
     def max_shell_hoop_effective_stress(self) -> float:
         """Largest hoop effective stress at the shell's quadrature points [MPa]."""
@@ -257,27 +315,32 @@ class BeadObservables:
         local = float(values.max()) if values.size else -np.inf
         return self.problem.mesh.comm.allreduce(local, op=MPI.MAX)
 
-    def min_jacobian(self) -> float:
-        """Smallest J at the quadrature points."""
-        return self.problem.min_over_cells(self._jacobian)
-
     def columns(self) -> dict:
         """History columns: name → function of the step record."""
         p = self.problem
-        return {
+        columns = {
             "time": lambda r: r.time,
             "dt": lambda r: r.dt,
             "newton_iterations": lambda r: r.iterations,
             "attempts": lambda r: r.attempts,
             "boundary_chemical_potential": lambda r: float(p.boundary_chemical_potential.value),
             "outer_radius": lambda r: self.mean("outer_radius"),
-            "swelling_area": lambda r: self.mean("volume") - self._area,
+            "swelling_area": lambda r: self.mean("gel_volume") - self._area,
             "fluid_uptake": lambda r: p.fluid_uptake,
-            "min_jacobian": lambda r: self.min_jacobian(),
+            "min_fluid_fraction": lambda r: p.min_fluid_fraction(),
             "shell_hoop_effective_stress": lambda r: self.mean("shell_hoop_effective_stress"),
             "shell_hoop_total_stress": lambda r: self.mean("shell_hoop_total_stress"),
             "max_shell_hoop_effective_stress": lambda r: self.max_shell_hoop_effective_stress(),
         }
+        if self.cracked:
+            del columns["outer_radius"], columns["max_shell_hoop_effective_stress"]
+            columns.update({
+                "crack_length": lambda r: p.crack_length(),
+                "mean_opening": lambda r: p.mean_opening(),
+                "crack_fluid_volume": lambda r: p.crack_fluid_volume(),
+                "leak_off_rate": lambda r: p.leak_off_rate(),
+            })
+        return columns
 
 
 @dataclasses.dataclass
@@ -301,39 +364,62 @@ class _InitialRecord:
 
 
 def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = True,
-                   petsc_options: dict | None = None) -> BeadResult:
-    """Run the bead to swelling equilibrium (or ``study.time.end_time``), writing as it goes."""
+                   petsc_options: dict | None = None, observers=()) -> BeadResult:
+    """Run the bead to swelling equilibrium (or ``study.time.end_time``), writing as it goes.
+
+    Writes ``history.csv`` (a row per step), VTX files (``displacement.bp``,
+    ``chemical_potential.bp``, ``stress.bp``; with cracks ``cracked_bead.bp`` on the split
+    mesh, a new file for each crack state), pictures at ``output.picture_times`` and at the end
+    and, with cracks, ``profiles.csv`` (opening, μ_d and κ along the cracks at those times).
+
+    Args:
+        study: the study.
+        comm: the communicator.
+        progress: show a progress bar.
+        petsc_options: SNES/KSP options added to the defaults.
+        observers: further callables of the step record (after the study's own).
+    """
     start = _time.perf_counter()
     out = pathlib.Path(study.output.directory)
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     problem, cell_tags, facet_tags = create_bead_problem(study, comm, petsc_options)
+    cracked = problem.crack_model is not None
     num_dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
-    logger.info("bead: %d cells, %d dofs, mu0 = %.6g MPa, on %d rank(s)",
+    logger.info("bead: %d cells, %d dofs, %d crack(s), mu0 = %.6g MPa, on %d rank(s)",
                 problem.mesh.topology.index_map(2).size_global, num_dofs,
-                problem.initial_chemical_potential, comm.size)
+                len(problem.cracks) if cracked else 0, problem.initial_chemical_potential,
+                comm.size)
     observables = BeadObservables(problem, cell_tags, facet_tags)
     history = HistoryWriter(out / "history.csv", comm, observables.columns())
-    observers = [history]
+    writers = [history]
     files = [history.path]
     vtx = None
-    if study.output.vtx:
+    if study.output.vtx and cracked:
+        vtx = _SplitVTX(problem, out / "cracked_bead.bp")
+        files.append(vtx.filename)
+    elif study.output.vtx:
         vtx = SwellingVTXOutput(problem, out, extra_scalars={
             "hoop_effective_stress": observables.hoop_effective,
             "hoop_total_stress": observables.hoop_total})
-        observers.append(vtx)
         files += [out / "displacement.bp", out / "chemical_potential.bp", out / "stress.bp"]
+    if vtx is not None:
+        writers.append(vtx)
     pictures = _PictureTaker(problem, observables, out, study.output.picture_times)
     if study.output.pictures:
-        observers.append(pictures)
+        writers.append(pictures)
+    if cracked:
+        profiles = CrackProfileWriter(problem, out / "profiles.csv", study.output.picture_times)
+        writers.append(profiles)
+        files.append(profiles.path)
     history(_InitialRecord())
     if vtx is not None:
         vtx.write(0.0)
     load = linear_ramp(problem.initial_chemical_potential,
                        study.environment.bath_chemical_potential, study.loading.ramp_time)
     try:
-        run_time_loop(problem, load, study.time, observers, progress=progress,
-                      stop_times=study.output.picture_times if study.output.pictures else ())
+        run_time_loop(problem, load, study.time, [*writers, *observers], progress=progress,
+                      stop_times=study.output.picture_times)
     finally:
         history.close()
         if vtx is not None:
@@ -342,14 +428,82 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
         pictures.take(history.rows[-1]["time"])
         files += pictures.files
         if comm.rank == 0:
-            files.append(plot_bead_history(history.rows, out / "bead_history.png"))
+            files.append(plot_bead_history(history.rows, out / "bead_history.png", cracked))
     wall = _time.perf_counter() - start
     logger.info("bead run finished in %.1f s; results in %s", wall, out)
     return BeadResult(history.rows, files, wall, problem)
 
 
+class _SplitVTX:
+    """VTX output of a cracked bead on the split mesh; a new file for each crack state."""
+
+    def __init__(self, problem, filename: pathlib.Path):
+        self.problem, self.filename, self.states = problem, filename, 0
+        self._open(problem.enrichment)
+        problem.crack_state_listeners.append(self._new_state)
+
+    def _open(self, enrichment) -> None:
+        name = self.filename if self.states == 0 else self.filename.with_name(
+            f"{self.filename.stem}_{self.states}.bp")
+        self.writer = xfem.SplitVTXWriter(enrichment, self.problem.w,
+                                          {"displacement": 0, "chemical_potential": 1}, name)
+
+    def _new_state(self, enrichment) -> None:
+        self.writer.close()
+        self.states += 1
+        self._open(enrichment)
+
+    def __call__(self, record) -> None:
+        self.write(record.time)
+
+    def write(self, time: float) -> None:
+        """Write the current state."""
+        self.writer.write(time)
+
+    def close(self) -> None:
+        """Close the file."""
+        self.writer.close()
+
+
+class CrackProfileWriter:
+    """Opening, μ_d and κ at the cracks' Gauss points at chosen times, in a CSV file.
+
+    Rows: time, crack, x, y, reference radius, opening u_n [mm], μ_d [MPa], κ [mm]; written on
+    rank 0 as they are computed. :attr:`profiles` keeps them by time, sorted by radius.
+    """
+
+    def __init__(self, problem, path: pathlib.Path, times):
+        self.problem, self.path, self.times = problem, pathlib.Path(path), sorted(times)
+        self.profiles: dict[float, dict] = {}
+        if problem.mesh.comm.rank == 0:
+            with open(self.path, "w", newline="") as f:
+                csv.writer(f).writerow(["time", "crack", "x", "y", "radius", "opening",
+                                        "crack_potential", "largest_opening"])
+
+    def __call__(self, record) -> None:
+        """Write the profile if the step ends at one of the times."""
+        if not any(abs(record.time - t) <= 1e-9 * max(1.0, t) for t in self.times):
+            return
+        p = self.problem.crack_profile()
+        radius = np.linalg.norm(p["points"], axis=1)
+        order = np.lexsort((radius, p["crack"]))
+        profile = {name: values[order] for name, values in p.items()}
+        profile["radius"] = radius[order]
+        self.profiles[record.time] = profile
+        if self.problem.mesh.comm.rank == 0:
+            with open(self.path, "a", newline="") as f:
+                csv.writer(f).writerows(
+                    [record.time, int(c), x, y, r, u, mu, k] for c, (x, y), r, u, mu, k in zip(
+                        profile["crack"], profile["points"], profile["radius"],
+                        profile["opening"], profile["crack_potential"],
+                        profile["largest_opening"], strict=True))
+
+
 class _PictureTaker:
-    """Renders the deformed bead coloured by μ and by hoop stress at the requested times."""
+    """Renders the deformed bead coloured by μ and by hoop stress at the requested times.
+
+    With cracks the bead is drawn on the split mesh (cracks open, coloured by μ).
+    """
 
     def __init__(self, problem, observables, directory, times):
         self.problem, self.observables, self.directory = problem, observables, directory
@@ -366,11 +520,30 @@ class _PictureTaker:
         from dolfinx_xfem.plotting import gather_deformed_grid, render_field
 
         p = self.problem
+        tag = f"t{time:09.4f}".replace(".", "p")
+        if p.crack_model is not None:
+            grid = xfem.gather_split_grid(p.enrichment, p.w, 0, {"chemical_potential": 1})
+            if grid is None:
+                return
+            mu_range = (p.initial_chemical_potential, p.environment.bath_chemical_potential)
+            clim = (min(mu_range), max(mu_range))
+            self.files.append(render_field(
+                grid, "chemical_potential", self.directory / f"bead_chemical_potential_{tag}.png",
+                title=f"chemical potential, t = {time:.3g} s", unit="mu [MPa]", cmap="viridis",
+                clim=clim))
+            # Each crack close up, around its mouth, undeformed scale (the opening is real).
+            for k, crack in enumerate(p.cracks):
+                mouth = crack.points[0] / np.linalg.norm(crack.points[0])
+                self.files.append(render_field(
+                    grid, "chemical_potential", self.directory / f"crack{k}_mu_{tag}.png",
+                    title=f"{crack.name}, chemical potential, t = {time:.3g} s",
+                    unit="mu [MPa]", cmap="viridis", clim=clim,
+                    view=(*(0.48 * mouth), 0.06)))
+            return
         grid = gather_deformed_grid(p.mesh, p.u, {
             "chemical_potential": p.mu, "hoop_effective_stress": self.observables.hoop_effective})
         if grid is None:
             return
-        tag = f"t{time:09.4f}".replace(".", "p")
         self.files.append(render_field(
             grid, "chemical_potential", self.directory / f"bead_chemical_potential_{tag}.png",
             title=f"chemical potential, t = {time:.3g} s", unit="mu [MPa]", cmap="viridis"))
@@ -380,14 +553,19 @@ class _PictureTaker:
             cmap="coolwarm"))
 
 
-def plot_bead_history(rows, filename) -> pathlib.Path:
-    """Outer radius and shell hoop stresses against time."""
+def plot_bead_history(rows, filename, cracked: bool = False) -> pathlib.Path:
+    """Outer radius (with cracks: the mean opening and the fluid) and shell hoop stresses."""
     from dolfinx_xfem.plotting import plot_history
 
+    stresses = ("shell hoop stress [MPa]", [
+        ("shell_hoop_effective_stress", "effective, shell mean"),
+        ("shell_hoop_total_stress", "total, shell mean")])
+    if cracked:
+        return plot_history(rows, "time", [
+            ("mean opening [mm]", [("mean_opening", "cracks")]),
+            ("fluid [mm²]", [("fluid_uptake", "taken up by the bead"),
+                             ("crack_fluid_volume", "held in the cracks")]),
+            stresses], filename)
+    stresses[1].insert(1, ("max_shell_hoop_effective_stress", "effective, shell max"))
     return plot_history(rows, "time", [
-        ("outer radius [mm]", [("outer_radius", "mean outer radius")]),
-        ("shell hoop stress [MPa]", [
-            ("shell_hoop_effective_stress", "effective, shell mean"),
-            ("max_shell_hoop_effective_stress", "effective, shell max"),
-            ("shell_hoop_total_stress", "total, shell mean")]),
-    ], filename)
+        ("outer radius [mm]", [("outer_radius", "mean outer radius")]), stresses], filename)

@@ -67,6 +67,8 @@ def _coerce(value, hint, key: str):
         (item,) = typing.get_args(hint)
         if not isinstance(value, list):
             raise ParameterError(f"TOML key {key} must be a list, got {value!r}")
+        if dataclasses.is_dataclass(item):
+            return [dataclass_from_table(item, v, f"{key}[{i}]") for i, v in enumerate(value)]
         return [_coerce(v, item, f"{key}[{i}]") for i, v in enumerate(value)]
     allowed = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
     for kind in allowed:
@@ -82,14 +84,24 @@ def to_toml(sections: dict) -> str:
     """Write nested tables of dataclasses (or dicts of them) as TOML text."""
     lines: list[str] = []
 
-    def emit(name: str, obj) -> None:
+    def emit(name: str, obj, header: str = "[{}]") -> None:
         if dataclasses.is_dataclass(obj):
-            lines.append(f"[{name}]")
+            lines.append(header.format(name))
+            tables = []
             for field in dataclasses.fields(obj):
                 doc = _field_doc(type(obj), field.name)
-                value = _toml_value(getattr(obj, field.name))
-                lines.append(f"{field.name} = {value}" + (f"  # {doc}" if doc else ""))
+                value = getattr(obj, field.name)
+                if isinstance(value, list) and value and dataclasses.is_dataclass(value[0]):
+                    tables.append((field.name, value, doc))  # arrays of tables come last
+                    continue
+                lines.append(f"{field.name} = {_toml_value(value)}" + (f"  # {doc}" if doc
+                                                                       else ""))
             lines.append("")
+            for field_name, items, doc in tables:
+                if doc:
+                    lines.append(f"# {name}.{field_name}: {doc}")
+                for item in items:
+                    emit(f"{name}.{field_name}", item, "[[{}]]")
         else:
             for key, sub in obj.items():
                 emit(f"{name}.{key}", sub)

@@ -1,16 +1,20 @@
-"""The swelling gel as a dolfinx problem: mixed space, material fields, boundary conditions, SNES.
+"""The swelling gel as a dolfinx problem: fields, material fields, boundary conditions, SNES.
 
 :class:`SwellingProblem` owns the unknowns w = (u, μ) (P2 displacement, P1 chemical potential by
-default), the state w_n of the last accepted step, and a SNES Newton solver with MUMPS. One call
+default; with cracks also their enriched copies and the crack potential μ_d), the state w_n of
+the last accepted step, and a SNES Newton solver with MUMPS; its residual is the sum of its
+models' terms (:mod:`dolfinx_xfem.models`). One call
 of :meth:`SwellingProblem.solve_step` attempts one backward-Euler step; the caller accepts or
 rejects it (see :mod:`dolfinx_xfem.time_stepping`).
 """
 
 from __future__ import annotations
 
+from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 from dolfinx_xfem.materials import Environment, Material, ParameterError
-from dolfinx_xfem.physics import hydrogel
+from dolfinx_xfem.models import CrackModel, GelFields, SwellingModel
+from dolfinx_xfem.physics import crack_faces, hydrogel
 
 import dataclasses
 import logging
@@ -35,6 +39,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+DISPLACEMENT, CHEMICAL_POTENTIAL, CRACK_POTENTIAL = 0, 1, 2
+"""Field numbers of the gel's space (with cracks, the enriched copies of u and μ follow)."""
 
 _REASONS = {getattr(PETSc.SNES.ConvergedReason, name): name
             for name in dir(PETSc.SNES.ConvergedReason) if not name.startswith("_")}
@@ -105,7 +112,13 @@ def default_petsc_options() -> dict:
 
 
 class SwellingProblem:
-    """Swelling hydrogel: momentum and mass balance (paper eqs. 7, 15, 16, 12), plane strain.
+    """Swelling hydrogel (paper eqs. 7, 12, 15, 16), plane strain, with or without cracks.
+
+    The problem is composed of the bulk gel (:class:`~dolfinx_xfem.models.SwellingModel`) and,
+    with a ``crack_model``, fluid-filled cracks (:class:`~dolfinx_xfem.models.CrackModel`): then
+    u and μ are Heaviside-enriched (:mod:`dolfinx_xfem.xfem`), every crack carries its own
+    chemical potential μ_d, and :meth:`update_cracks` moves the problem to new cracks without
+    compiling anything. Without a crack model it is the plain gel on the plain mixed space.
 
     Args:
         mesh: a 2D dolfinx mesh (triangles), coordinates in mm.
@@ -113,21 +126,22 @@ class SwellingProblem:
         materials: material of each cell tag.
         environment: bath and thermodynamic constants.
         chemical_potential_facets: boundary facets (local indices) in contact with the bath, where
-            μ = :attr:`boundary_chemical_potential` (a ``Constant`` the time loop sets).
+            μ = :attr:`boundary_chemical_potential` (a ``Constant`` the time loop sets). May be
+            empty with a crack model (cracks that drain the gel).
         displacement_constraints: components of u fixed to zero (point supports, rollers).
+        crack_model: the cracks' physics, or None for a gel without cracks.
+        cracks: the initial cracks (:class:`~dolfinx_xfem.xfem.Crack`); needs a crack model.
         displacement_degree: Lagrange degree of u (default 2).
         chemical_potential_degree: Lagrange degree of μ (default 1).
-        quadrature_degree: quadrature degree of the nonlinear forms.
+        quadrature_degree: quadrature degree of the nonlinear bulk forms.
         petsc_options: SNES/KSP options, added to :func:`default_petsc_options`.
         petsc_options_prefix: PETSc prefix of the solver.
     """
 
-    _needs_bath = True
-    """A gel without cracks needs a boundary in contact with the bath."""
-
     def __init__(self, mesh, cell_tags, materials: Mapping[int, Material],
                  environment: Environment, chemical_potential_facets: np.ndarray,
                  displacement_constraints: Sequence[DisplacementConstraint], *,
+                 crack_model: CrackModel | None = None, cracks: Sequence[xfem.Crack] = (),
                  displacement_degree: int = 2, chemical_potential_degree: int = 1,
                  quadrature_degree: int = 4, petsc_options: dict | None = None,
                  petsc_options_prefix: str = "swelling_"):
@@ -135,75 +149,133 @@ class SwellingProblem:
             raise ValueError("SwellingProblem needs a 2D mesh with 2D coordinates (plane strain)")
         if displacement_degree < 1 or chemical_potential_degree < 1:
             raise ValueError("displacement_degree and chemical_potential_degree must be >= 1")
+        if cracks and crack_model is None:
+            raise ValueError("cracks need a crack_model (dolfinx_xfem.CrackModel)")
         self.mesh = mesh
         self.environment = environment
         self.materials = dict(materials)
+        self.crack_model = crack_model
         self._check_cell_tags(cell_tags)
-
-        self.W = self._create_space([
+        self._quadrature_degree = quadrature_degree
+        self.crack_state_listeners: list = []
+        """Called with the new enrichment after :meth:`update_cracks` (e.g. output writers)."""
+        elements = [
             basix.ufl.element("Lagrange", mesh.basix_cell(), displacement_degree, shape=(2,)),
-            basix.ufl.element("Lagrange", mesh.basix_cell(), chemical_potential_degree),
-        ])
+            basix.ufl.element("Lagrange", mesh.basix_cell(), chemical_potential_degree)]
+        if crack_model is None:
+            self.space = None
+            self.W = fem.functionspace(mesh, basix.ufl.mixed_element(elements))
+        else:
+            self.space = xfem.create_enriched_functionspace(
+                mesh, elements + [elements[CHEMICAL_POTENTIAL]],
+                enriched=[DISPLACEMENT, CHEMICAL_POTENTIAL], crack_fields=[CRACK_POTENTIAL])
+            """The enriched space (:mod:`dolfinx_xfem.xfem`); None without a crack model."""
+            self.W = self.space.function_space
         self.w = fem.Function(self.W, name="state")
         self.w_n = fem.Function(self.W, name="previous_state")
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
 
         self.material_fields = self._create_material_fields(cell_tags)
-        mf = self.material_fields
         self.initial_chemical_potential = self._stress_free_chemical_potential()
         self.boundary_chemical_potential = fem.Constant(
             mesh, PETSc.ScalarType(self.initial_chemical_potential))
-
         self.dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": quadrature_degree})
-        u, mu = self._standard_fields(self.w)[:2]
-        u_n = self._standard_fields(self.w_n)[0]
-        v, eta = self._standard_fields(ufl.TestFunction(self.W))[:2]
-        self.u, self.mu = u, mu
-        RT = environment.RT  # noqa: N806
-        c_ex = environment.external_concentration
-        self._law_args = {"shear_modulus": mf["shear_modulus"],
-                          "solid_fraction": mf["solid_fraction"],
-                          "permeability": mf["permeability"],
-                          "charge_density": mf["fixed_charge_density"],
-                          "external_concentration": c_ex, "RT": RT}
-        self.residual = hydrogel.swelling_residual(u, mu, u_n, v, eta, self.dt, dx=self.dx,
-                                                   **self._law_args)
-        self.jacobian = ufl.derivative(self.residual, self.w)
+        state, previous, test = (self._fields(f) for f in (
+            self.w, self.w_n, ufl.TestFunction(self.W)))
+        self.u, self.mu = state.displacement, state.chemical_potential
+        self.bulk = SwellingModel(self.material_fields, environment)
+        """The bulk gel's model."""
+        residual = self.bulk.residual(state, previous, test, self.dt, self.dx)
+        quantities = self.bulk.quantities(state, self.dx)
 
         self.chemical_potential_facets = np.asarray(chemical_potential_facets, dtype=np.int32)
-        self.bcs = self._create_bcs(chemical_potential_facets, displacement_constraints)
+        self._constraints = list(displacement_constraints)
+        self._plain_bcs = self._create_bcs(self.chemical_potential_facets, self._constraints)
         self._petsc_options = default_petsc_options()
         self._petsc_options.update(petsc_options or {})
         self._petsc_options_prefix = petsc_options_prefix
-        self._create_solver()
-
         self._fluid_fraction = self.expression_at_quadrature_points(
-            ufl.det(self.deformation_gradient) - mf["solid_fraction"], quadrature_degree)
-        _, mu_dofs = collapse(self.W.sub(1))
+            self.bulk.fluid_fraction(self.u), quadrature_degree)
+        if crack_model is None:
+            self.residual = residual
+            self.jacobian = ufl.derivative(residual, self.w)
+            self.bcs = self._plain_bcs
+            self.problem = fem_petsc.NonlinearProblem(
+                self.residual, self.w, bcs=self.bcs, J=self.jacobian,
+                petsc_options_prefix=petsc_options_prefix, petsc_options=self._petsc_options)
+            self._quantity_forms = {name: fem.form(f) for name, f in quantities.items()}
+        else:
+            self._set_up_cracks(crack_model, list(cracks), residual, quantities, state,
+                                previous, test)
+        self.snes = self.problem.solver
+        self.snes.setConvergenceHistory(reset=True)  # one history per solve
+        _, mu_dofs = collapse(self.W.sub(CHEMICAL_POTENTIAL))
         owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
         self._owned_mu_dofs = mu_dofs[mu_dofs < owned]
         self.reset()
 
-    # -- set-up helpers (a cracked problem overrides the first three) -------------------------
-    def _create_space(self, elements) -> fem.FunctionSpace:
-        """The mixed space of the fields (u, μ)."""
-        return fem.functionspace(self.mesh, basix.ufl.mixed_element(elements))
+    # -- set-up -------------------------------------------------------------------------------
+    def _fields(self, function) -> GelFields:
+        """The UFL fields of a Function or Argument of :attr:`W`."""
+        if self.space is None:
+            return GelFields(*ufl.split(function))
+        return GelFields(*self.space.split(function)[0])
 
-    def _standard_fields(self, function) -> tuple:
-        """The UFL fields (u, μ, …) of a Function or Argument of :attr:`W`."""
-        return ufl.split(function)
-
-    def _solver_forms(self) -> tuple:
-        """Residual and Jacobian handed to SNES (UFL forms, or compiled Forms)."""
-        return self.residual, self.jacobian
-
-    def _create_solver(self) -> None:
-        residual, jacobian = self._solver_forms()
-        self.problem = fem_petsc.NonlinearProblem(
-            residual, self.w, bcs=self.bcs, J=jacobian,
+    def _set_up_cracks(self, model, cracks, residual, quantities, state, previous, test):
+        """The crack state, the crack terms, the compiled forms and the XFEM SNES problem."""
+        mesh = self.mesh
+        law = model.cohesive_law
+        if law is not None:
+            for tag, material in self.materials.items():
+                law.check(material.ultimate_strength, material.fracture_toughness,
+                          f"material {tag}")
+        self.cracks = cracks
+        self.cut = xfem.compute_cut(mesh, cracks)
+        self.enrichment = xfem.Enrichment(self.space, self.cut)
+        self.opening_history = xfem.InterfaceHistory(
+            self.enrichment, model.quadrature_degree, name="largest_opening",
+            initial=model.initial_largest_opening)
+        """κ, the largest normal opening at the crack's Gauss points (eq. 14)."""
+        self.crack_osmotic_pressure = fem.Constant(
+            mesh, PETSc.ScalarType(model.fluid.osmotic_pressure))
+        """π_d [MPa], a Constant: set its ``value`` to change the crack fluid."""
+        self.dGamma = xfem.crack_measure(
+            mesh, metadata={"quadrature_degree": model.quadrature_degree})
+        """The crack measure of the crack terms."""
+        crack_residual, crack_quantities, updated_history = model.terms(
+            state, previous, test, self.dt, mesh=mesh, material_fields=self.material_fields,
+            largest_opening=self.opening_history.function,
+            crack_osmotic_pressure=self.crack_osmotic_pressure, dGamma=self.dGamma)
+        self.residual = residual + crack_residual
+        self.jacobian = ufl.derivative(self.residual, self.w)
+        histories = [self.opening_history]
+        compiled_F = xfem.compile_form(self.residual, self.space, histories=histories)
+        compiled_J = xfem.compile_form(self.jacobian, self.space, histories=histories)
+        self._compiled_quantities = {
+            name: xfem.compile_form(f, self.space, histories=histories)
+            for name, f in {**quantities, **crack_quantities}.items()}
+        degree = model.quadrature_degree
+        self._history_update = xfem.QuadratureEvaluator(
+            updated_history, self.space, where="crack", quadrature_degree=degree,
+            histories=histories)
+        x = ufl.SpatialCoordinate(mesh)
+        N = xfem.crack_normal(mesh)
+        F = hydrogel.plane_strain_deformation_gradient(xfem.avg(ufl.grad(state.displacement)))
+        self._profile = xfem.QuadratureEvaluator(
+            ufl.as_vector([x[0], x[1], crack_faces.normal_opening(xfem.jump(state.displacement),
+                                                                  F, N),
+                           state.crack_potential("+"), self.opening_history.function("+")]),
+            self.space, where="crack", quadrature_degree=degree, histories=histories)
+        self._piece_fluid_fraction = xfem.QuadratureEvaluator(
+            self.bulk.fluid_fraction(state.displacement), self.space, where="pieces",
+            quadrature_degree=self._quadrature_degree)
+        self.bcs = self._crack_state_bcs()
+        self.problem = xfem.NonlinearProblem(
+            compiled_F, self.w, self.enrichment, J=compiled_J, bcs=self.bcs,
             petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options)
-        self.snes = self.problem.solver
-        self.snes.setConvergenceHistory(reset=True)  # one history per solve
+        self.bcs = self.problem.bcs
+        self._quantity_forms = {name: xfem.create_form(c, self.enrichment)
+                                for name, c in self._compiled_quantities.items()}
 
     def _check_cell_tags(self, cell_tags) -> None:
         num_owned = self.mesh.topology.index_map(2).size_local
@@ -219,6 +291,7 @@ class SwellingProblem:
                              f"materials given for tags {sorted(self.materials)}")
 
     def _create_material_fields(self, cell_tags) -> dict[str, fem.Function]:
+        """Cell-wise (DG0) material parameters, for the bulk and the cracks."""
         Q = fem.functionspace(self.mesh, ("DG", 0))
         props = {
             "shear_modulus": lambda m: m.shear_modulus,
@@ -250,10 +323,12 @@ class SwellingProblem:
         return values.pop()
 
     def _create_bcs(self, mu_facets, constraints) -> list:
-        W_u, W_mu = self.W.sub(0), self.W.sub(1)
+        """μ held on the bath facets, and the displacement constraints."""
+        W_u, W_mu = self.W.sub(DISPLACEMENT), self.W.sub(CHEMICAL_POTENTIAL)
         self.mesh.topology.create_connectivity(1, 2)
         mu_dofs = fem.locate_dofs_topological(W_mu, 1, np.asarray(mu_facets, dtype=np.int32))
-        if self.mesh.comm.allreduce(len(mu_dofs), op=MPI.SUM) == 0 and self._needs_bath:
+        if (self.mesh.comm.allreduce(len(mu_dofs), op=MPI.SUM) == 0
+                and self.crack_model is None):
             raise ValueError("chemical_potential_facets is empty: the gel needs a boundary in "
                              "contact with the bath")
         bcs = [fem.dirichletbc(self.boundary_chemical_potential, mu_dofs, W_mu)]
@@ -266,6 +341,87 @@ class SwellingProblem:
             bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, W_u.sub(c.component)))
         return bcs
 
+    def _crack_state_bcs(self) -> list:
+        """The plain gel's conditions and those of the cracks (not the enrichment's zeros)."""
+        W = self.W
+        bcs = list(self._plain_bcs)
+        # The bath holds μ itself on its facets: no jump of μ there either.
+        mu_jump = self.space.enriched_subspace(CHEMICAL_POTENTIAL)
+        bath_jump_dofs = fem.locate_dofs_topological(W.sub(mu_jump), 1,
+                                                     self.chemical_potential_facets)
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), bath_jump_dofs, W.sub(mu_jump)))
+        # A constraint fixes the total displacement, so its jump too.
+        u_jump = self.space.enriched_subspace(DISPLACEMENT)
+        for c in self._constraints:
+            dofs = fem.locate_dofs_topological(W.sub(u_jump).sub(c.component), c.dim,
+                                               np.asarray(c.entities, dtype=np.int32))
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs,
+                                       W.sub(u_jump).sub(c.component)))
+        # A crack whose mouth meets the bath is open to it there (or along the whole crack).
+        if self.crack_model.fluid.held_at_bath:
+            held = self._crack_potential_dofs()
+        else:
+            held = self.enrichment.mouth_dofs(CRACK_POTENTIAL, self.chemical_potential_facets)
+        bcs.append(fem.dirichletbc(self.boundary_chemical_potential, held,
+                                   W.sub(CRACK_POTENTIAL)))
+        self._held_crack_dofs = held
+        return bcs
+
+    def _crack_potential_dofs(self) -> np.ndarray:
+        """The μ_d dofs on the cracks (those the enrichment does not fix to zero)."""
+        inactive = np.concatenate([bc.dof_indices()[0] for bc in self.enrichment.bcs])
+        _, crack_dofs = self.space.collapsed(CRACK_POTENTIAL)
+        return np.setdiff1d(crack_dofs, inactive).astype(np.int32)
+
+    # -- changing cracks ---------------------------------------------------------------------
+    def update_cracks(self, cracks: Sequence[xfem.Crack],
+                      new_largest_opening: float | None = None) -> None:
+        """Move to new cracks (grown, nucleated): cut, enrichment, conditions, forms, matrix.
+
+        The state is kept: u and μ are the same fields (newly enriched dofs start at 0), μ_d
+        on new crack nodes takes the mean of the faces' μ there, and the cohesive history of
+        unchanged segments is kept; new points start at ``new_largest_opening`` (default 0,
+        a fresh cohesive crack). Nothing is compiled. Listeners in
+        :attr:`crack_state_listeners` (output writers) are told of the new enrichment.
+        """
+        if self.crack_model is None:
+            raise ValueError("update_cracks needs a problem with a crack_model")
+        self.cracks = list(cracks)
+        self.cut = xfem.compute_cut(self.mesh, self.cracks)
+        self.enrichment = xfem.Enrichment(self.space, self.cut)
+        self.opening_history.initial = (0.0 if new_largest_opening is None
+                                        else float(new_largest_opening))
+        self.opening_history.update(self.enrichment)
+        self.problem.update(self.enrichment, self._crack_state_bcs(),
+                            crack_field_values=self._faces_mean_chemical_potential)
+        self.bcs = self.problem.bcs
+        # The last accepted state moves with the current one.
+        for bc in self.enrichment.bcs:
+            bc.set(self.w_n.x.array)
+        on_crack = self._crack_potential_dofs()
+        freed = on_crack[self.w_n.x.array[on_crack] == 0.0]
+        self.w_n.x.array[freed] = self.w.x.array[freed]
+        self.w_n.x.scatter_forward()
+        self._quantity_forms = {name: xfem.create_form(c, self.enrichment)
+                                for name, c in self._compiled_quantities.items()}
+        for listener in self.crack_state_listeners:
+            listener(self.enrichment)
+
+    def _faces_mean_chemical_potential(self, dofs: np.ndarray) -> np.ndarray:
+        """⟨μ⟩ = μ̂ + (½ − H(x_i)) μ̃ at the nodes of the given μ_d dofs (the same P1 nodes)."""
+        space = self.space
+        _, crack_map = space.collapsed(CRACK_POTENTIAL)
+        _, std = space.collapsed(CHEMICAL_POTENTIAL)
+        _, enr = space.collapsed(space.enriched_subspace(CHEMICAL_POTENTIAL))
+        position = np.full(len(self.w.x.array), -1, dtype=np.int64)
+        position[crack_map] = np.arange(len(crack_map))
+        nodes = position[dofs]
+        slot = space.enriched.index(CHEMICAL_POTENTIAL)
+        H = self.enrichment.node_side[slot][nodes]
+        active = self.enrichment.active[slot][nodes]
+        w = self.w.x.array
+        return w[std[nodes]] + np.where(active, 0.5 - H, 0.0) * w[enr[nodes]]
+
     # -- fields derived from the state ---------------------------------------------------------
     @property
     def deformation_gradient(self):
@@ -274,19 +430,15 @@ class SwellingProblem:
 
     def osmotic_pressure(self):
         """π(J) of the current state (eq. 12), a UFL expression."""
-        a = self._law_args
-        return hydrogel.osmotic_pressure(ufl.det(self.deformation_gradient), a["charge_density"],
-                                         a["solid_fraction"], a["external_concentration"], a["RT"])
+        return self.bulk.osmotic_pressure(self.u)
 
     def effective_stress(self):
         """σ_e of the current state (eq. 15), a 3×3 UFL expression."""
-        a = self._law_args
-        return hydrogel.effective_stress(self.deformation_gradient, a["shear_modulus"],
-                                         a["solid_fraction"])
+        return self.bulk.effective_stress(self.u)
 
     def total_stress(self):
         """σ_tot of the current state (eq. 16), a 3×3 UFL expression."""
-        return hydrogel.total_stress(self.effective_stress(), self.mu, self.osmotic_pressure())
+        return self.bulk.total_stress(self.u, self.mu)
 
     def expression_at_quadrature_points(self, expr, degree: int) -> fem.Expression:
         """A dolfinx Expression of ``expr`` at the quadrature points of the given degree."""
@@ -301,8 +453,11 @@ class SwellingProblem:
         return self.mesh.comm.allreduce(local, op=MPI.MIN)
 
     def _mass_dofs_held(self) -> np.ndarray:
-        """Dofs of mass-balance rows whose unknown is held (μ on the bath facets)."""
-        return self.bcs[0].dof_indices()[0]
+        """Dofs of mass-balance rows whose unknown is held: μ on the bath, μ_d where held."""
+        dofs = self._plain_bcs[0].dof_indices()[0]
+        if self.crack_model is None:
+            return dofs
+        return np.concatenate([dofs, self._held_crack_dofs])
 
     def step_inflow(self) -> float:
         """Fluid that entered the gel through the held boundaries in the step just solved [mm²].
@@ -318,12 +473,53 @@ class SwellingProblem:
         return self.mesh.comm.allreduce(float(np.sum(b.array[dofs[dofs < owned]])), op=MPI.SUM)
 
     def min_fluid_fraction(self) -> float:
-        """The minimum over quadrature points of J − n_s0 in the current state."""
-        return self.min_over_cells(self._fluid_fraction)
+        """The minimum of J − n_s0 at the quadrature points, on the pieces of cut cells too."""
+        num_owned = self.mesh.topology.index_map(2).size_local
+        cells = np.arange(num_owned, dtype=np.int32)
+        if self.crack_model is not None:
+            cells = np.setdiff1d(cells, self.enrichment.xfem_cells)
+        values = self._fluid_fraction.eval(self.mesh, cells)
+        local = float(np.min(values)) if values.size else np.inf
+        minimum = self.mesh.comm.allreduce(local, op=MPI.MIN)
+        if self.crack_model is not None:
+            minimum = min(minimum, self._piece_fluid_fraction.minimum(self.enrichment))
+        return minimum
 
     def assemble_scalar(self, form) -> float:
         """Global value of a scalar UFL form (summed over ranks)."""
         return self.mesh.comm.allreduce(fem.assemble_scalar(fem.form(form)), op=MPI.SUM)
+
+    def add_quantity(self, name: str, form: ufl.Form) -> None:
+        """Register a named quantity, a rank-0 UFL form of the state (compiled once).
+
+        With cracks its bulk integrals see the total fields on the pieces of cut cells, and it
+        follows :meth:`update_cracks`; facet integrals must stay away from the cracks.
+        """
+        if name in self._quantity_forms:
+            raise ValueError(f"quantity {name!r} exists already")
+        if self.crack_model is None:
+            self._quantity_forms[name] = fem.form(form)
+            return
+        self._compiled_quantities[name] = xfem.compile_form(form, self.space,
+                                                            histories=[self.opening_history])
+        self._quantity_forms[name] = xfem.create_form(self._compiled_quantities[name],
+                                                      self.enrichment)
+
+    def quantity(self, name: str) -> float:
+        """Global value of a named quantity of the models (see :attr:`quantity_names`)."""
+        if name not in self._quantity_forms:
+            raise KeyError(f"no quantity {name!r}; the models give {self.quantity_names}")
+        return self.mesh.comm.allreduce(fem.assemble_scalar(self._quantity_forms[name]),
+                                        op=MPI.SUM)
+
+    @property
+    def quantity_names(self) -> list[str]:
+        """Names of the quantities (:meth:`quantity`), the models' and those added.
+
+        The bulk gives ``gel_volume``; cracks ``crack_fluid_volume``, ``opening_area``,
+        ``crack_length``, ``opening`` and ``leak_off``.
+        """
+        return sorted(self._quantity_forms)
 
     def chemical_potential_values(self) -> np.ndarray:
         """A copy of the owned nodal values of μ."""
@@ -335,15 +531,68 @@ class SwellingProblem:
         local = float(np.max(np.abs(mu - value))) if mu.size else 0.0
         return self.mesh.comm.allreduce(local, op=MPI.MAX)
 
+    # -- quantities on the cracks -------------------------------------------------------------
+    def crack_fluid_volume(self) -> float:
+        """∫_Γ₀ [[u]]·(J F⁻ᵀN) dΓ₀: the fluid held in the cracks [mm² per mm of thickness]."""
+        return self.quantity("crack_fluid_volume")
+
+    def crack_opening_area(self) -> float:
+        """∫_Γ₀ [[u]]·N dΓ₀: the area the crack faces have opened, to first order [mm²]."""
+        return self.quantity("opening_area")
+
+    def crack_length(self) -> float:
+        """∫_Γ₀ dΓ₀, the reference length of all cracks [mm]."""
+        return self.quantity("crack_length")
+
+    def mean_opening(self) -> float:
+        """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm]."""
+        return self.quantity("opening") / self.crack_length()
+
+    def leak_off_rate(self) -> float:
+        """∫_Γ₀ (q⁺ + q⁻) dΓ₀: the fluid flowing from the gel into the cracks [mm²/s]."""
+        return self.quantity("leak_off")
+
+    def gel_fluid_volume(self) -> float:
+        """∫_Ω₀ J dΩ₀, the current volume of the gel (solid and fluid) [mm²]."""
+        return self.quantity("gel_volume")
+
+    def crack_profile(self) -> dict[str, np.ndarray]:
+        """Values at the Gauss points of all crack segments (gathered on every rank).
+
+        Returns:
+            ``points`` (n, 2) reference positions, ``crack`` (n,) index of the crack,
+            ``opening`` u_n [mm], ``crack_potential`` μ_d [MPa] and ``largest_opening`` κ [mm].
+        """
+        values = self._profile.evaluate(self.enrichment)  # (segments, points, 5)
+        num_points = values.shape[1]
+        local = {
+            "points": values[:, :, :2].reshape(-1, 2),
+            "crack": np.repeat(self.enrichment.interface_crack, num_points).astype(float),
+            "opening": values[:, :, 2].ravel(),
+            "crack_potential": values[:, :, 3].ravel(),
+            "largest_opening": values[:, :, 4].ravel(),
+        }
+        gathered = self.mesh.comm.allgather(local)
+        return {name: np.concatenate([g[name] for g in gathered]) for name in local}
+
     # -- time stepping -------------------------------------------------------------------------
     def reset(self) -> None:
-        """Stress-free initial state: u = 0, μ = μ₀ = −π(J = 1), no fluid taken up."""
+        """Stress-free initial state: u = 0, μ = μ₀ = −π(J = 1), no fluid taken up.
+
+        With cracks: no jumps, μ_d = μ₀ on the cracks, κ at its initial value.
+        """
         self.fluid_uptake = 0.0
         """Fluid that entered through the held boundaries over the accepted steps [mm²]."""
         for f in (self.w, self.w_n):
             f.x.array[:] = 0.0
-            f.sub(1).interpolate(lambda x: np.full(x.shape[1], self.initial_chemical_potential))
+            f.sub(CHEMICAL_POTENTIAL).interpolate(
+                lambda x: np.full(x.shape[1], self.initial_chemical_potential))
+            if self.crack_model is not None:
+                f.x.array[self._crack_potential_dofs()] = self.initial_chemical_potential
             f.x.scatter_forward()
+        if self.crack_model is not None:
+            self.opening_history.values[:] = self.crack_model.initial_largest_opening
+            self.opening_history.sync()
 
     def solve_step(self, dt: float) -> StepResult:
         """Attempt one backward-Euler step of size ``dt`` from the last accepted state.
@@ -365,9 +614,15 @@ class SwellingProblem:
                           float(margin), history)
 
     def accept(self) -> None:
-        """Make the current state the last accepted one; add its inflow to the uptake."""
+        """Make the current state the last accepted one; add its inflow to the uptake.
+
+        With cracks, the cohesive history becomes κ = max(κ, u_n) (eq. 14).
+        """
         self.fluid_uptake += self.step_inflow()
         self.w_n.x.array[:] = self.w.x.array
+        if self.crack_model is not None:
+            self.opening_history.values[:] = self._history_update.evaluate(self.enrichment)
+            self.opening_history.sync()
 
     def reject(self) -> None:
         """Go back to the last accepted state."""

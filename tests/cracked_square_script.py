@@ -26,11 +26,11 @@ tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
 top = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 1.0))
 bottom = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 0.0))
 law = CohesiveLaw(contact_stiffness=1e4)
-problem = dx.CrackedSwellingProblem(
+problem = dx.SwellingProblem(
     mesh, tags, {1: dx.Material(shear_modulus=1.0)}, dx.Environment(), top,
     [dx.DisplacementConstraint(0, 1, bottom), dx.DisplacementConstraint(1, 1, bottom)],
-    cracks=[xfem.Crack([[0.47, 1.1], [0.53, 0.3]])], cohesive_law=law,
-    initial_largest_opening=1.0)
+    crack_model=dx.CrackModel(law, initial_largest_opening=1.0),
+    cracks=[xfem.Crack([[0.47, 1.1], [0.53, 0.3]])])
 segments = comm.allgather(len(problem.enrichment.interface_cells))
 mu0 = problem.initial_chemical_potential
 rows = run_and_record(problem, dx.linear_ramp(mu0, mu0 - 0.1, 0.5), end_time=2.0)

@@ -8,14 +8,15 @@ import pytest
 
 MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydrogel",
            "dolfinx_xfem.physics.cohesive", "dolfinx_xfem.physics.crack_flow",
-           "dolfinx_xfem.physics.crack_faces", "dolfinx_xfem.cracked_swelling",
+           "dolfinx_xfem.physics.crack_faces", "dolfinx_xfem.models",
            "dolfinx_xfem.materials", "dolfinx_xfem.swelling", "dolfinx_xfem.time_stepping",
            "dolfinx_xfem.meshes", "dolfinx_xfem.bead", "dolfinx_xfem.output",
            "dolfinx_xfem.plotting", "dolfinx_xfem.parameters", "dolfinx_xfem.cli",
            "dolfinx_xfem.logging_utils", "dolfinx_xfem.xfem", "dolfinx_xfem.xfem.crack",
            "dolfinx_xfem.xfem.cut", "dolfinx_xfem.xfem.spaces", "dolfinx_xfem.xfem.enrichment",
            "dolfinx_xfem.xfem.kernels", "dolfinx_xfem.xfem.forms", "dolfinx_xfem.xfem.history",
-           "dolfinx_xfem.xfem.matrices",
+           "dolfinx_xfem.xfem.matrices", "dolfinx_xfem.xfem.problem",
+           "dolfinx_xfem.xfem.evaluate", "dolfinx_xfem.xfem.parallel",
            "dolfinx_xfem.xfem.output"]
 
 

@@ -57,7 +57,7 @@ def test_history_records_swelling(cli_run):
     assert 1.0 in times  # steps land on the end of the ramp
     assert np.all(np.diff(radius) > 0)  # the bead takes up fluid and grows throughout
     assert rows[-1]["boundary_chemical_potential"] == 0.0
-    assert rows[-1]["min_jacobian"] > 1.0
+    assert rows[-1]["min_fluid_fraction"] > 1.0 - 0.17  # J > 1: the bead has swollen everywhere
     # The fluid taken up through the surface (its consistent flux) is the gain in area.
     uptake = np.array([r["fluid_uptake"] for r in rows])
     gain = np.array([r["swelling_area"] for r in rows])
@@ -82,3 +82,61 @@ def test_demo_study_file_is_complete_and_valid():
     study = load_bead_study(pathlib.Path(__file__).parents[1] / "demos" / "bead.toml")
     assert study.materials == BeadStudy().materials  # the paper's Table 1
     assert study.geometry.surface_size == pytest.approx(0.01)
+
+
+@pytest.fixture(scope="module")
+def cracked_cli_run(tmp_path_factory):
+    """`dolfinx-xfem run` on a study file with a crack table: the paper's initial crack."""
+    from dolfinx_xfem.bead import BeadCrack, BeadCracks
+
+    root = tmp_path_factory.mktemp("cracked_cli")
+    study = dataclasses.replace(
+        small_study(root / "out"),
+        geometry=BeadGeometry(surface_size=0.02, interior_size=0.08),
+        time=TimeStepping(end_time=1.5, initial_step=0.05, max_step=0.25,
+                          equilibrium_tolerance=0.0),
+        output=OutputOptions(directory=str(root / "out"), picture_times=[1.0]),
+        cracks=BeadCracks(initial=[BeadCrack(45.0, 0.05)]))
+    path = root / "study.toml"
+    path.write_text(bead_study_to_toml(study))
+    result = subprocess.run([sys.executable, "-m", "dolfinx_xfem", "run", str(path),
+                             "--no-progress"], capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return root / "out", result
+
+
+def test_cli_runs_a_cracked_study(cracked_cli_run):
+    out, result = cracked_cli_run
+    assert "1 crack(s)" in result.stderr
+    with open(out / "history.csv") as f:
+        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    assert rows[-1]["time"] == pytest.approx(1.5)
+    assert rows[-1]["crack_length"] == pytest.approx(0.05, rel=0.2)  # tip snapped to an edge
+    assert rows[-1]["mean_opening"] > 0 and rows[-1]["crack_fluid_volume"] > 0
+    # Fluid taken up = the gel's gain in area + what the crack holds (the mass test's bound).
+    uptake = np.array([r["fluid_uptake"] for r in rows[1:]])
+    stored = np.array([r["swelling_area"] + r["crack_fluid_volume"] for r in rows[1:]])
+    print(f"\nmax |uptake / (gain + crack) - 1| = {np.max(np.abs(uptake / stored - 1)):.1e}")
+    np.testing.assert_allclose(uptake, stored, rtol=1e-6)
+    assert (out / "cracked_bead.bp" / "md.idx").exists()
+    profile = (out / "profiles.csv").read_text().splitlines()
+    assert profile[0].startswith("time,crack,x,y,radius,opening")
+    assert len(profile) > 10
+    for name in ("bead_chemical_potential_t0001p0000.png", "crack0_mu_t0001p0000.png",
+                 "bead_history.png"):
+        assert (out / name).stat().st_size > 10_000, name
+
+
+def test_crack_table_round_trips_through_toml(tmp_path):
+    from dolfinx_xfem.bead import BeadCrack, BeadCracks, load_bead_study
+
+    study = dataclasses.replace(BeadStudy(), cracks=BeadCracks(
+        initial=[BeadCrack(45.0, 0.05), BeadCrack(200.0, 0.03)], pre_softened=False,
+        leak_off=1e-3))
+    path = tmp_path / "s.toml"
+    path.write_text(bead_study_to_toml(study))
+    assert load_bead_study(path) == study
+    text = path.read_text().replace("angle_degrees = 200.0", "angle_degree = 200.0")
+    path.write_text(text)
+    with pytest.raises(ValueError, match=r"cracks.initial\[1\].angle_degrees"):
+        load_bead_study(path)

@@ -7,18 +7,20 @@ import pytest
 import ufl
 from scipy.integrate import quad
 
-LAW = CohesiveLaw(ultimate_strength=0.52, fracture_toughness=0.01, initial_opening=1e-5)
+LAW = CohesiveLaw(initial_opening=1e-5)
+TAU, G_C = 0.52, 0.01  # the material's strength and toughness
 
 
 def t_n(u, kappa=0.0):
-    return float(LAW.normal_traction(ufl.as_ufl(float(u)), ufl.as_ufl(float(kappa))))
+    return float(LAW.normal_traction(ufl.as_ufl(float(u)), ufl.as_ufl(float(kappa)), TAU, G_C))
 
 
 def test_loading_curve_is_eq_14():
-    tau, G = LAW.ultimate_strength, LAW.fracture_toughness
+    tau, G = TAU, G_C
     for u in np.linspace(LAW.initial_opening, 10 * G / tau, 25):
         # On loading κ* = u: t = τ exp(−(u − κ₀) τ / G'), G' = G − τ κ₀ / 2 (→ eq. 14 as κ₀ → 0)
-        expected = tau * np.exp(-(u - LAW.initial_opening) * tau / LAW.softening_toughness)
+        expected = tau * np.exp(-(u - LAW.initial_opening) * tau
+                                / LAW.softening_toughness(tau, G))
         assert t_n(u, kappa=u) == pytest.approx(expected, rel=1e-13)
         assert t_n(u, kappa=0.0) == pytest.approx(expected, rel=1e-13)  # virgin loading
         # The shift by κ₀ moves the curve from eq. 14 by O(τ κ₀ / G) per unit of u τ / G.
@@ -28,7 +30,7 @@ def test_loading_curve_is_eq_14():
 
 
 def test_work_of_separation_is_fracture_toughness():
-    G, tau = LAW.fracture_toughness, LAW.ultimate_strength
+    G, tau = G_C, TAU
     k0 = LAW.initial_opening
     work = quad(lambda u: t_n(u, kappa=u), 0.0, k0)[0] + quad(
         lambda u: t_n(u, kappa=u), k0, 60 * G / tau, limit=200)[0]
@@ -36,7 +38,7 @@ def test_work_of_separation_is_fracture_toughness():
 
 
 def test_unloading_and_reloading_follow_the_secant_and_store_no_energy():
-    kappa = 0.8 * LAW.fracture_toughness / LAW.ultimate_strength
+    kappa = 0.8 * G_C / TAU
     peak = t_n(kappa, kappa)
     for u in np.linspace(0.0, kappa, 11):
         assert t_n(u, kappa) == pytest.approx(peak * u / kappa, rel=1e-13, abs=1e-16)
@@ -67,7 +69,7 @@ def test_contact_penalty_and_history_update():
 def test_consistent_tangent(u, kappa):
     """dt_n/du_n from ufl.diff (what Newton's Jacobian uses) equals a finite difference."""
     opening = ufl.variable(ufl.as_ufl(u))
-    tangent = float(ufl.diff(LAW.normal_traction(opening, ufl.as_ufl(kappa)), opening))
+    tangent = float(ufl.diff(LAW.normal_traction(opening, ufl.as_ufl(kappa), TAU, G_C), opening))
     h = 1e-9 * max(abs(u), 1e-6)
     fd = (t_n(u + h, kappa) - t_n(u - h, kappa)) / (2 * h)
     assert tangent == pytest.approx(fd, rel=1e-5)
@@ -77,14 +79,16 @@ def test_traction_vector_and_shear_decay():
     n = ufl.as_vector([0.6, 0.8])
     s = np.array([0.8, -0.6])
     jump = ufl.as_vector(list(0.003 * np.array([0.6, 0.8]) + 0.001 * s))
-    t = LAW.traction(jump, n, ufl.as_ufl(0.0))
-    tn, ts = t_n(0.003), LAW.shear_stiffness * t_n(0.003, 0.003) / LAW.ultimate_strength * 0.001
+    t = LAW.traction(jump, n, ufl.as_ufl(0.0), TAU, G_C)
+    tn, ts = t_n(0.003), LAW.shear_stiffness * t_n(0.003, 0.003) / TAU * 0.001
     for k in range(2):
         assert float(t[k]) == pytest.approx(tn * [0.6, 0.8][k] + ts * s[k], rel=1e-12)
 
 
 def test_bad_parameters():
-    with pytest.raises(ValueError, match=r"CohesiveLaw.fracture_toughness"):
-        CohesiveLaw(fracture_toughness=-1.0)
+    with pytest.raises(ValueError, match=r"CohesiveLaw.contact_stiffness"):
+        CohesiveLaw(contact_stiffness=-1.0)
     with pytest.raises(ValueError, match=r"initial_opening .* must be far below"):
-        CohesiveLaw(initial_opening=1.0)
+        CohesiveLaw(initial_opening=1.0).check(TAU, G_C)
+    with pytest.raises(ValueError, match=r"ultimate_strength > 0"):
+        LAW.check(0.0, G_C)

@@ -22,8 +22,8 @@ from mpi4py import MPI
 
 LENGTH = 0.25  # crack length = strip height [mm]
 E, NU = 100.0, 0.0
-LAW = CohesiveLaw(ultimate_strength=0.52, fracture_toughness=0.01, initial_opening=1e-5,
-                  shear_stiffness=1.0, contact_stiffness=1e4)
+LAW = CohesiveLaw(initial_opening=1e-5, shear_stiffness=1.0, contact_stiffness=1e4)
+TAU, G_C = 0.52, 0.01  # strength and toughness of the strip's material
 DEGREE_Q = 4
 
 
@@ -46,7 +46,7 @@ class Strip:
         sigma = 2 * mu * eps + lmbda * ufl.tr(eps) * ufl.Identity(2)
         dGamma = xfem.crack_measure(mesh, metadata={"quadrature_degree": DEGREE_Q})
         jump = xfem.jump(u)
-        traction = LAW.traction(jump, n, self.history.function("+"))
+        traction = LAW.traction(jump, n, self.history.function("+"), TAU, G_C)
         F = (ufl.inner(sigma, ufl.grad(v)) * ufl.dx
              + ufl.dot(traction, xfem.jump(v)) * dGamma)
         histories = [self.history]
@@ -54,6 +54,9 @@ class Strip:
         self.force_form = xfem.form(ufl.dot(traction, n) * dGamma, self.enrichment,
                                     histories=histories)
         self.opening_form = xfem.form(ufl.dot(jump, n) * dGamma, self.enrichment)
+        self.updated_history = xfem.QuadratureEvaluator(
+            LAW.updated_history(ufl.dot(jump, n), self.history.function("+")), space,
+            where="crack", quadrature_degree=DEGREE_Q, histories=histories)
         Wx, Wy = W.sub(0).sub(0), W.sub(0).sub(1)
         left = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[0], 0))
         right = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[0], 1))
@@ -80,9 +83,7 @@ class Strip:
         force = comm.allreduce(fem.assemble_scalar(self.force_form))
         opening = comm.allreduce(fem.assemble_scalar(self.opening_form)) / LENGTH
         # Only a converged step updates the history.
-        jump = self.history.evaluate_jump(self.w, 0)
-        normal_opening = np.einsum("spk,sk->sp", jump, self.history.normals())
-        self.history.values[:] = np.maximum(self.history.values, normal_opening)
+        self.history.values[:] = self.updated_history.evaluate(self.enrichment)
         self.history.sync()
         return force, opening
 
@@ -99,7 +100,7 @@ def path(*legs, steps_per_mm=4000):
 @pytest.mark.parametrize("degree", [1, 2])
 def test_strip_dissipates_fracture_toughness_and_follows_the_law(degree):
     strip = Strip(degree)
-    tau, G = LAW.ultimate_strength, LAW.fracture_toughness
+    tau, G = TAU, G_C
     peak_opening = 0.6 * G / tau
     # Load to past the peak, unload to zero, reload, then pull to full separation.
     deltas = path(peak_opening + tau / E, 0.0, peak_opening + tau / E, 16 * G / tau)
@@ -119,10 +120,11 @@ def test_strip_dissipates_fracture_toughness_and_follows_the_law(degree):
     # uniformly, so mean values are pointwise ones) and the secant on unloading.
     kappa = np.maximum.accumulate(records[:, 2])
     loading = (records[:, 2] >= kappa - 1e-12) & (records[:, 2] > 2 * LAW.initial_opening)
-    expected = tau * np.exp(-(records[:, 2] - LAW.initial_opening) * tau / LAW.softening_toughness)
+    expected = tau * np.exp(-(records[:, 2] - LAW.initial_opening) * tau
+                            / LAW.softening_toughness(tau, G))
     np.testing.assert_allclose(records[loading, 1], expected[loading], rtol=1e-6)
     unloading = (records[:, 2] < kappa - 1e-9) & (kappa > 2 * LAW.initial_opening)
     assert unloading.sum() > 20
-    secant = tau * np.exp(-(kappa - LAW.initial_opening) * tau / LAW.softening_toughness)
+    secant = tau * np.exp(-(kappa - LAW.initial_opening) * tau / LAW.softening_toughness(tau, G))
     np.testing.assert_allclose(records[unloading, 1], (secant * records[:, 2] / kappa)[unloading],
                                rtol=1e-6, atol=1e-9)

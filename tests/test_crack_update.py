@@ -8,7 +8,6 @@
 
 import dolfinx_xfem as dx
 from dolfinx_xfem import xfem
-from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.xfem.enrichment import reference_coordinates
 from dolfinx_xfem.xfem.kernels import compilation_count
@@ -32,10 +31,10 @@ def square_gel():
     supports = (dx.locate_point_constraints(mesh, (1.0, 0.0), (0, 1))
                 + dx.locate_point_constraints(mesh, (0.0, 0.0), (1,)))
     crack = xfem.Crack([[0.45, 1.1], TIP], name="edge")  # its mouth in the bath
-    problem = CrackedSwellingProblem(
-        mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath,
-        supports, cracks=[crack], cohesive_law=CohesiveLaw(),
-        initial_largest_opening=SOFTENED)
+    problem = dx.SwellingProblem(
+        mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath, supports,
+        crack_model=dx.CrackModel(CohesiveLaw(), initial_largest_opening=SOFTENED),
+        cracks=[crack])
     return problem
 
 
@@ -67,7 +66,7 @@ def total_fields(problem, points):
         scalar = V.ufl_element().sub_elements[0] if bs > 1 else V.ufl_element()
         standard = problem.w.x.array[std].reshape(-1, bs)
         enriched = problem.w.x.array[enr].reshape(-1, bs)
-        H, active = enrichment._node_side[field], enrichment.active[field]
+        H, active = enrichment.node_side[field], enrichment.active[field]
         values = []
         for x in points:
             X = np.array([reference_coordinates(geometry[c], x) for c in range(len(geometry))])

@@ -12,8 +12,7 @@
 """
 
 import dolfinx_xfem as dx
-from dolfinx_xfem.bead import BeadStudy, create_bead_problem
-from dolfinx_xfem.cracked_swelling import CrackFluid
+from dolfinx_xfem.bead import BeadCrack, BeadCracks, BeadStudy, create_bead_problem
 from dolfinx_xfem.meshes import (
     BEAD_CELL_TAGS,
     BEAD_FACET_TAGS,
@@ -59,10 +58,13 @@ def evaluate(function, points: np.ndarray) -> np.ndarray:
                      for i, p in enumerate(points3)])
 
 
+CRACK = BeadCrack(SLIT.angle_degrees, SLIT.length)  # the XFEM crack where the slit is
+
+
 def solve_xfem(study, steps):
-    problem, _, _ = create_bead_problem(
-        study, MPI.COMM_SELF, crack=SLIT, cohesive_law=None,
-        crack_fluid=CrackFluid(held_at_bath=True))
+    study = dataclasses.replace(study, cracks=BeadCracks(initial=[CRACK], cohesive=False,
+                                                         held_at_bath=True))
+    problem, _, _ = create_bead_problem(study, MPI.COMM_SELF)
     problem.boundary_chemical_potential.value = study.environment.bath_chemical_potential
     for dt in steps:
         result = problem.solve_step(dt)
@@ -122,7 +124,8 @@ def test_cohesionless_crack_opens_as_on_the_slit_mesh():
 
 @pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial")
 def test_fluid_mass_is_conserved_with_crack_channel():
-    problem, _, _ = create_bead_problem(STUDY, MPI.COMM_SELF, crack=SLIT, cohesive_law=None)
+    study = dataclasses.replace(STUDY, cracks=BeadCracks(initial=[CRACK], cohesive=False))
+    problem, _, _ = create_bead_problem(study, MPI.COMM_SELF)
     start = problem.gel_fluid_volume()
     rows = []
 

@@ -8,7 +8,6 @@ consistent tangent (a wrong one leaves an O(h) remainder).
 
 import dolfinx_xfem as dx
 from dolfinx_xfem import xfem
-from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import numpy as np
@@ -27,11 +26,12 @@ def test_cracked_gel_jacobian_is_consistent():
     bath = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 1.0))
     corner = dolfinx.mesh.locate_entities_boundary(
         mesh, 0, lambda x: np.isclose(x[0], 1.0) & np.isclose(x[1], 0.0))
-    law = CohesiveLaw(ultimate_strength=0.52, fracture_toughness=0.01, contact_stiffness=1e3)
-    problem = CrackedSwellingProblem(
-        mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath,
+    law = CohesiveLaw(contact_stiffness=1e3)
+    problem = dx.SwellingProblem(
+        mesh, cell_tags, {1: dx.Material(ultimate_strength=0.52, fracture_toughness=0.01)},
+        dx.Environment(), bath,
         [dx.DisplacementConstraint(0, 0, corner), dx.DisplacementConstraint(1, 0, corner)],
-        cracks=[xfem.Crack([[-0.1, 0.43], [0.55, 0.61]])], cohesive_law=law)
+        crack_model=dx.CrackModel(law), cracks=[xfem.Crack([[-0.1, 0.43], [0.55, 0.61]])])
     rng = np.random.default_rng(3)
     history = problem.opening_history
     problem.dt.value = 0.1
@@ -44,7 +44,7 @@ def test_cracked_gel_jacobian_is_consistent():
         direction.x.array[bc.dof_indices()[0]] = 0.0
 
     residual, jacobian = problem.problem.F, problem.problem.J
-    opening = problem.normal_opening_at_points()
+    opening = problem.crack_profile()["opening"].reshape(history.values.shape)
     # Histories below (loading) and above (secant) the openings, away from the kinks.
     factor = np.where(rng.uniform(size=opening.shape) < 0.5, 0.5, 2.0)
     history.values[:] = factor * np.maximum(opening, 0.0)
@@ -77,9 +77,9 @@ def test_pruned_matrix_equals_the_full_jacobian():
     cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
     cell_tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
     bath = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 1.0))
-    problem = CrackedSwellingProblem(
+    problem = dx.SwellingProblem(
         mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath, [],
-        cracks=[xfem.Crack([[0.43, 1.1], [0.55, 0.4]])], cohesive_law=CohesiveLaw())
+        crack_model=dx.CrackModel(CohesiveLaw()), cracks=[xfem.Crack([[0.43, 1.1], [0.55, 0.4]])])
     problem.w.x.array[:] += 1e-3 * np.random.default_rng(1).standard_normal(
         problem.w.x.array.size)
     full = fem_petsc.assemble_matrix(problem.problem.J, bcs=problem.bcs)

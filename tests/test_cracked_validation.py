@@ -1,7 +1,8 @@
 """Bad input to the cracked gel is refused with a message that says what is allowed."""
 
 import dolfinx_xfem as dx
-from dolfinx_xfem import CrackedSwellingProblem, CrackFluid, xfem
+from dolfinx_xfem import CrackFluid, CrackModel, xfem
+from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import numpy as np
 import pytest
@@ -26,16 +27,30 @@ def test_crack_fluid_rejects_bad_parameters(keywords, message):
         CrackFluid(**keywords)
 
 
-def test_cracked_problem_needs_a_crack():
+def test_cracks_need_a_crack_model():
     mesh, tags = square()
-    with pytest.raises(ValueError, match="at least one crack; use SwellingProblem"):
-        CrackedSwellingProblem(mesh, tags, {1: dx.Material()}, dx.Environment(), [], [],
-                               cracks=[])
+    with pytest.raises(ValueError, match="cracks need a crack_model"):
+        dx.SwellingProblem(mesh, tags, {1: dx.Material()}, dx.Environment(), [], [],
+                           cracks=[xfem.Crack([[-0.1, 0.5], [0.5, 0.5]])])
 
 
-def test_cracked_problem_rejects_negative_history():
-    mesh, tags = square()
+def test_crack_model_rejects_negative_history():
     with pytest.raises(ValueError, match="initial_largest_opening must be >= 0"):
-        CrackedSwellingProblem(mesh, tags, {1: dx.Material()}, dx.Environment(), [], [],
-                               cracks=[xfem.Crack([[-0.1, 0.5], [0.5, 0.5]])],
-                               initial_largest_opening=-1.0)
+        CrackModel(initial_largest_opening=-1.0)
+
+
+def test_cohesive_law_must_suit_every_material():
+    mesh, tags = square()
+    brittle = dx.Material(ultimate_strength=0.5, fracture_toughness=1e-6)
+    with pytest.raises(ValueError, match=r"material 1: CohesiveLaw.initial_opening .* must be far"):
+        dx.SwellingProblem(mesh, tags, {1: brittle}, dx.Environment(), [], [],
+                           crack_model=CrackModel(CohesiveLaw()),
+                           cracks=[xfem.Crack([[-0.1, 0.5], [0.5, 0.5]])])
+
+
+def test_update_cracks_needs_a_crack_model():
+    mesh, tags = square()
+    bath = dolfinx.mesh.locate_entities_boundary(mesh, 1, lambda x: np.isclose(x[1], 1.0))
+    problem = dx.SwellingProblem(mesh, tags, {1: dx.Material()}, dx.Environment(), bath, [])
+    with pytest.raises(ValueError, match="update_cracks needs a problem with a crack_model"):
+        problem.update_cracks([xfem.Crack([[-0.1, 0.5], [0.5, 0.5]])])

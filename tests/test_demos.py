@@ -41,5 +41,6 @@ def test_cracked_bead_demo(tmp_path, ranks):
     assert float(rows[-1]["crack_fluid_volume"]) > 0
     assert (out / "cracked_bead.bp").exists()
     assert len((out / "profiles.csv").read_text().splitlines()) > 10
-    for name in ("crack_profiles.png", "cracked_bead_history.png", "crack_mu_t02p000.png"):
+    for name in ("crack_profiles.png", "bead_history.png", "crack0_mu_t0002p0000.png",
+                 "bead_chemical_potential_t0002p0000.png"):
         assert (out / name).stat().st_size > 10_000

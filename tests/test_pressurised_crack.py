@@ -18,8 +18,7 @@ condition at the face (Biot number C_L L_i / k), whose series is in tests/consol
 """
 
 import dolfinx_xfem as dx
-from dolfinx_xfem import xfem
-from dolfinx_xfem.cracked_swelling import CrackedSwellingProblem, CrackFluid
+from dolfinx_xfem import CrackFluid, CrackModel, xfem
 
 import numpy as np
 import pytest
@@ -34,7 +33,7 @@ MATERIAL = dx.Material(shear_modulus=1.0)
 ENVIRONMENT = dx.Environment()
 
 
-def cracked_column(ny: int, leak_off: float | None = None) -> CrackedSwellingProblem:
+def cracked_column(ny: int, leak_off: float | None = None) -> dx.SwellingProblem:
     mesh = dolfinx.mesh.create_rectangle(MPI.COMM_WORLD, [[0.0, 0.0], [WIDTH, HEIGHT]], [2, ny])
     cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
     cell_tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
@@ -43,10 +42,11 @@ def cracked_column(ny: int, leak_off: float | None = None) -> CrackedSwellingPro
     sides = dolfinx.mesh.locate_entities_boundary(
         mesh, 1, lambda x: np.isclose(x[0], 0.0) | np.isclose(x[0], WIDTH))
     crack = xfem.Crack([[-0.01, CRACK_Y], [WIDTH + 0.01, CRACK_Y]], name="crack")
-    return CrackedSwellingProblem(
+    return dx.SwellingProblem(
         mesh, cell_tags, {1: MATERIAL}, ENVIRONMENT, np.zeros(0, dtype=np.int32),
         [dx.DisplacementConstraint(0, 1, sides), dx.DisplacementConstraint(1, 1, ends)],
-        cracks=[crack], crack_fluid=CrackFluid(held_at_bath=True, leak_off=leak_off))
+        crack_model=CrackModel(fluid=CrackFluid(held_at_bath=True, leak_off=leak_off)),
+        cracks=[crack])
 
 
 @pytest.mark.parametrize("biot", [None, 2.0])

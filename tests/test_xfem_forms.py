@@ -121,7 +121,7 @@ def total_field(enrichment, w, split, parents, sides, element):
     _, enr = space.collapsed(space.enriched_subspace(0))
     bs = V.dofmap.index_map_bs
     standard, enriched = w.x.array[std].reshape(-1, bs), w.x.array[enr].reshape(-1, bs)
-    H, active = enrichment._node_side[0], enrichment.active[0]
+    H, active = enrichment.node_side[0], enrichment.active[0]
     geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
     D = fem.functionspace(split, element)
     f = fem.Function(D)
@@ -173,3 +173,43 @@ def test_cut_cells_match_a_mesh_of_their_pieces(name, degree, shape, law):
     errors = [abs(a - b) / abs(b) for a, b in zip(ours, theirs, strict=True)]
     print(f"{name}: residual {errors[0]:.1e}, Jacobian {errors[1]:.1e} (relative)")
     assert max(errors) < 1e-12
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_evaluator_gives_each_pieces_total_field_at_its_points(degree):
+    """QuadratureEvaluator on the pieces: x at the pieces' quadrature points, and the total
+    field there equal to each side's field evaluated from the parent's basis (numpy)."""
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 7, 6)
+    element = basix.ufl.element("P", "triangle", degree, shape=(2,))
+    space = xfem.create_enriched_functionspace(mesh, [element])
+    crack = xfem.Crack([[-0.1, 0.37], [0.45, 0.52], [0.78, 0.61]])
+    enrichment = xfem.Enrichment(space, xfem.compute_cut(mesh, crack))
+    w = enriched_state(space, np.random.default_rng(3))
+    for bc in enrichment.bcs:
+        bc.set(w.x.array)
+    (u,), _ = space.split(w)
+    x = ufl.SpatialCoordinate(mesh)
+    values = xfem.QuadratureEvaluator(ufl.as_vector([x[0], x[1], u[0], u[1]]), space,
+                                      where="pieces", quadrature_degree=4).evaluate(enrichment)
+    points, _ = basix.make_quadrature(basix.CellType.triangle, 4)
+    split, parents, sides = split_mesh(enrichment)
+    V, std = space.collapsed(0)
+    _, enr = space.collapsed(space.enriched_subspace(0))
+    geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
+    scalar = V.ufl_element().sub_elements[0]
+    worst = 0.0
+    for k, cell in enumerate(enrichment.xfem_cells):
+        assert np.all(np.isnan(values[k, len(enrichment.pieces[k]):]))
+        for p, (tri, side) in enumerate(enrichment.pieces[k]):
+            X = tri[0] + points[:, :1] * (tri[1] - tri[0]) + points[:, 1:] * (tri[2] - tri[0])
+            np.testing.assert_allclose(values[k, p, :, :2], X, rtol=0, atol=1e-14)
+            nodes = V.dofmap.list[cell]
+            phi = scalar.basix_element.tabulate(
+                0, reference_coordinates(geometry[cell], X))[0, :, :, 0]
+            shift = np.where(enrichment.active[0][nodes], side - enrichment.node_side[0][nodes],
+                             0.0)
+            total = phi @ (w.x.array[std].reshape(-1, 2)[nodes]
+                           + shift[:, None] * w.x.array[enr].reshape(-1, 2)[nodes])
+            worst = max(worst, np.max(np.abs(values[k, p, :, 2:] - total)))
+    print(f"P{degree}: max |evaluated - numpy| of the total field on pieces {worst:.1e}")
+    assert worst < 1e-15 * 10 * np.max(np.abs(w.x.array)) + 1e-17

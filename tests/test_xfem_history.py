@@ -3,8 +3,10 @@
 from dolfinx_xfem._dolfinx import collapse
 from dolfinx_xfem.xfem import Crack, compute_cut
 from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.evaluate import QuadratureEvaluator
 from dolfinx_xfem.xfem.forms import crack_measure
 from dolfinx_xfem.xfem.forms import form as xfem_form
+from dolfinx_xfem.xfem.forms import jump as xfem_jump
 from dolfinx_xfem.xfem.history import InterfaceHistory
 from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
 
@@ -57,7 +59,9 @@ def test_opening_history_from_the_jump_and_growth_keeps_it():
     _, enr = collapse(W.sub(1))
     w.x.array[enr] = np.where(enrichment.active[0][:, None], c, 0.0).ravel()
     history = InterfaceHistory(enrichment, DEGREE, name="kappa")
-    jump = history.evaluate_jump(w, 0)
+    (u,), _ = space.split(w)
+    jump = QuadratureEvaluator(xfem_jump(u), space, where="crack",
+                               quadrature_degree=DEGREE).evaluate(enrichment)
     # Where all nodes of the segment's cell are enriched the jump is c (near the tip edge,
     # whose nodes are not enriched, it closes).
     V, _ = collapse(W.sub(0))

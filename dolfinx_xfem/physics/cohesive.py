@@ -17,9 +17,14 @@ and k_c (u_n + δ_c/2) beyond: the traction is continuous at contact, and so is 
 no cohesion is left, which keeps Newton from cycling between open and closed points of such a
 crack (a fresh crack's slope still jumps there, from 0 to τ_ult/κ₀). Shear is resisted by
 t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**.
+
+The strength τ_ult and the toughness G_c are the material's
+(:class:`~dolfinx_xfem.materials.Material`): every method takes them as arguments, floats or
+UFL expressions such as cell-wise fields, so that each crack segment carries the law of the
+material that holds it. The law's own parameters are numerical.
 """
 
-from dolfinx_xfem.materials import check_fields
+from dolfinx_xfem.materials import ParameterError, check_fields
 
 import dataclasses
 
@@ -30,12 +35,11 @@ __all__ = ["CohesiveLaw"]
 
 @dataclasses.dataclass(slots=True, frozen=True)
 class CohesiveLaw:
-    """Parameters of the cohesive crack faces."""
+    """The numerical parameters of the cohesive crack faces.
 
-    ultimate_strength: float = 0.52
-    """τ_ult, the normal traction at which the crack opens [MPa]."""
-    fracture_toughness: float = 0.01
-    """G_c, the work of separation per unit crack area [N/mm]."""
+    The strength and the toughness are the material's, given to each method.
+    """
+
     shear_stiffness: float = 1.0
     """d_s, shear stiffness of the unopened crack [MPa/mm]."""
     contact_stiffness: float = 1.0e3
@@ -46,52 +50,55 @@ class CohesiveLaw:
     """δ_c, interpenetration over which the contact penalty sets in [mm]."""
 
     def __post_init__(self):
-        check_fields(self, {"ultimate_strength": {"low": 0.0},
-                            "fracture_toughness": {"low": 0.0},
-                            "shear_stiffness": {"low": 0.0, "low_open": False},
+        check_fields(self, {"shear_stiffness": {"low": 0.0, "low_open": False},
                             "contact_stiffness": {"low": 0.0},
                             "initial_opening": {"low": 0.0},
                             "contact_smoothing": {"low": 0.0}})
-        if self.initial_opening * self.ultimate_strength >= self.fracture_toughness:
-            raise ValueError(
-                f"CohesiveLaw.initial_opening = {self.initial_opening} mm must be far below "
-                f"G_c/τ_ult = {self.fracture_toughness / self.ultimate_strength} mm")
 
-    @property
-    def softening_toughness(self) -> float:
+    def check(self, strength: float, toughness: float, where: str = "material") -> None:
+        """Raise ParameterError unless κ₀ is far below G_c/τ_ult for this strength."""
+        if not (strength > 0 and toughness > 0):
+            raise ParameterError(f"{where}: the cohesive law needs ultimate_strength > 0 and "
+                                 f"fracture_toughness > 0, got {strength}, {toughness}")
+        if self.initial_opening * strength >= toughness:
+            raise ParameterError(
+                f"{where}: CohesiveLaw.initial_opening = {self.initial_opening} mm must be far "
+                f"below G_c/τ_ult = {toughness / strength} mm")
+
+    def softening_toughness(self, strength, toughness):
         """G_c' = G_c − ½ τ_ult κ₀, the toughness of the exponential branch [N/mm]."""
-        return self.fracture_toughness - 0.5 * self.ultimate_strength * self.initial_opening
+        return toughness - 0.5 * strength * self.initial_opening
 
     def effective_history(self, opening, kappa):
         """κ* = max(κ, u_n, κ₀): the largest opening, counting the current one."""
         return ufl.max_value(ufl.max_value(kappa, opening), self.initial_opening)
 
-    def envelope(self, kappa_star):
+    def envelope(self, kappa_star, strength, toughness):
         """The loading curve t(κ*) of eq. 14, shifted by κ₀ [MPa]."""
-        tau = self.ultimate_strength
-        return tau * ufl.exp(-(kappa_star - self.initial_opening) * tau / self.softening_toughness)
+        return strength * ufl.exp(-(kappa_star - self.initial_opening) * strength
+                                  / self.softening_toughness(strength, toughness))
 
-    def normal_traction(self, opening, kappa):
+    def normal_traction(self, opening, kappa, strength, toughness):
         """t_n for the normal opening u_n = [[u]]·n and history κ [MPa]."""
         kappa_star = self.effective_history(opening, kappa)
-        cohesive = self.envelope(kappa_star) * opening / kappa_star
+        cohesive = self.envelope(kappa_star, strength, toughness) * opening / kappa_star
         k, delta = self.contact_stiffness, self.contact_smoothing
         contact = ufl.conditional(ufl.ge(opening, -delta), -k * opening**2 / (2 * delta),
                                   k * (opening + delta / 2))
         return ufl.conditional(ufl.ge(opening, 0.0), cohesive, contact)
 
-    def shear_traction(self, slip, opening, kappa):
+    def shear_traction(self, slip, opening, kappa, strength, toughness):
         """t_s for the tangential jump u_s = [[u]]·s [MPa]."""
         kappa_star = self.effective_history(opening, kappa)
-        decay = self.envelope(kappa_star) / self.ultimate_strength
+        decay = self.envelope(kappa_star, strength, toughness) / strength
         return self.shear_stiffness * decay * slip
 
-    def traction(self, jump, normal, kappa):
+    def traction(self, jump, normal, kappa, strength, toughness):
         """The traction vector t = t_n n + t_s s on the crack (2D, s = n rotated by −90°)."""
         tangent = ufl.as_vector([normal[1], -normal[0]])
         opening, slip = ufl.dot(jump, normal), ufl.dot(jump, tangent)
-        return (self.normal_traction(opening, kappa) * normal
-                + self.shear_traction(slip, opening, kappa) * tangent)
+        return (self.normal_traction(opening, kappa, strength, toughness) * normal
+                + self.shear_traction(slip, opening, kappa, strength, toughness) * tangent)
 
     def updated_history(self, opening, kappa):
         """The history after a converged step: max(κ, u_n)."""

@@ -13,7 +13,7 @@ Traction continuity (paper eq. 9): on each face
 
 with t_d the cohesive traction (:mod:`dolfinx_xfem.physics.cohesive`) of the opening [[u]] in
 the current normal, and π_d the osmotic pressure of the fluid in the crack (0 **[choice]**: bath
-fluid without fixed charge, ../shared/MODEL.md). In the weak form the crack adds
+fluid without fixed charge, ``docs/model.md``). In the weak form the crack adds
 ∫_Γ₀ [[v]]·(P N) dΓ₀ to the momentum residual.
 """
 
@@ -50,7 +50,8 @@ def stored_fluid(jump, F, N):
     return ufl.dot(jump, ufl.det(F) * plane_inverse_transpose(F) * N)
 
 
-def face_traction(F, N, jump, crack_pressure, cohesive_law=None, history=None):
+def face_traction(F, N, jump, crack_pressure, cohesive_law=None, history=None, strength=None,
+                  toughness=None):
     r"""P N on the crack faces (paper eq. 9), per reference length [N/mm²].
 
     Args:
@@ -61,13 +62,16 @@ def face_traction(F, N, jump, crack_pressure, cohesive_law=None, history=None):
         cohesive_law: a :class:`~dolfinx_xfem.physics.cohesive.CohesiveLaw`, or None for faces
             that carry the fluid pressure only.
         history: κ, the largest normal opening so far (needed with a cohesive law).
+        strength: τ_ult of the crack's material (needed with a cohesive law).
+        toughness: G_c of the crack's material (needed with a cohesive law).
     """
     m = plane_inverse_transpose(F) * N
     J = ufl.det(F)
     traction = -J * crack_pressure * m
     if cohesive_law is not None:
         n = m / ufl.sqrt(ufl.dot(m, m))
-        traction += J * ufl.sqrt(ufl.dot(m, m)) * cohesive_law.traction(jump, n, history)
+        traction += J * ufl.sqrt(ufl.dot(m, m)) * cohesive_law.traction(jump, n, history,
+                                                                        strength, toughness)
     return traction
 
 
@@ -78,6 +82,6 @@ def exchange_flux(face_potential, crack_potential, coefficient, stretch):
 
     With a finite leak-off coefficient c = C_L this is the ELP model's pressure-jump law; the
     default continuity μ^± = μ_d is the same term with a penalty c that scales with k/h
-    (../shared/MODEL.md, "Crack laws").
+    (``docs/model.md``, "Crack laws").
     """
     return stretch * coefficient * (crack_potential - face_potential)

@@ -14,6 +14,7 @@ A typical set-up reads like dolfinx::
 from dolfinx_xfem.xfem.crack import Crack
 from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, snap_tips_to_edges
 from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.evaluate import QuadratureEvaluator
 from dolfinx_xfem.xfem.forms import (
     CompiledForm,
     CrackSubdomains,
@@ -49,6 +50,7 @@ __all__ = [
     "Form",
     "InterfaceHistory",
     "NonlinearProblem",
+    "QuadratureEvaluator",
     "SplitVTXWriter",
     "avg",
     "compile_form",

@@ -44,6 +44,7 @@ class Enrichment:
         shifts: per XFEM cell, per piece, per enriched field: (H_piece − H(x_i)) for the
             cell's nodes in element order, 0 for nodes that are not enriched.
         active: per enriched field, a bool array over the field's local nodes.
+        node_side: per enriched field, H(x_i) of the field's local nodes (0 or 1).
         bcs: Dirichlet conditions fixing to zero the enriched unknowns of the other nodes, and
             the crack fields' unknowns away from the cracks.
         interface_cells: owned cells that integrate a crack segment, with
@@ -62,7 +63,7 @@ class Enrichment:
         split[cut.sub_cell] = True
         side = cut.cell_side
         crack_cells = cut.crack_cells
-        self.active, self._node_side, self._dofmaps, self.bcs = [], [], [], []
+        self.active, self.node_side, self._dofmaps, self.bcs = [], [], [], []
         nonzero_cells = np.zeros(num_cells, dtype=bool)
         nonzero_by_field, node_crack = [], []
         for field in space.enriched:
@@ -81,7 +82,7 @@ class Enrichment:
             active = (self._reduce_over_ranks(V, candidate)
                       & self._reduce_over_ranks(V, supported))
             self.active.append(active)
-            self._node_side.append(H)
+            self.node_side.append(H)
             self._dofmaps.append(dofmap)
             nonzero_cells |= np.any(nonzero & active[dofmap], axis=1)
             nonzero_by_field.append(nonzero)
@@ -211,7 +212,7 @@ class Enrichment:
     def _piece_shifts(self, cell: int, side: int) -> list[np.ndarray]:
         """Per enriched field, H_piece − H(x_i) of the cell's nodes (0 where not enriched)."""
         return [np.where(active[dofmap[cell]], side - H[dofmap[cell]], 0).astype(np.float64)
-                for active, H, dofmap in zip(self.active, self._node_side, self._dofmaps,
+                for active, H, dofmap in zip(self.active, self.node_side, self._dofmaps,
                                              strict=True)]
 
     def mouth_dofs(self, field: int, boundary_facets: np.ndarray | None = None) -> np.ndarray:

@@ -252,8 +252,10 @@ class CompiledForm:
     """
 
     def __init__(self, ufl_form: ufl.Form, space: EnrichedFunctionSpace, histories=(),
-                 form_compiler_options: dict | None = None, jit_options: dict | None = None):
+                 form_compiler_options: dict | None = None, jit_options: dict | None = None,
+                 fixed: dict | None = None, cut_cells_only: bool = False):
         self.ufl_form, self.space, self.histories = ufl_form, space, tuple(histories)
+        fixed = dict(fixed or {})
         mesh = space.function_space.mesh
         bulk, crack, self._crack_data = [], [], {}
         for itg in ufl_form.integrals():
@@ -297,13 +299,15 @@ class CompiledForm:
                 if all(c is not d for d in self.constants):
                     self.constants.append(c)
         history_of = {id(h.function): h for h in self.histories}
+        fixed_of = {id(c): table for c, table in fixed.items()}
+        special = set(history_of) | set(fixed_of)
         coef_position = {id(c): k for k, c in enumerate(self.coefficients)}
         const_position = {id(c): k for k, c in enumerate(self.constants)}
         coef_offsets = np.cumsum([0] + [c.function_space.element.space_dimension
                                         for c in self.coefficients])
         const_offsets = np.cumsum([0] + [_value_size(c) for c in self.constants])
         self.layout = _RecordLayout(space, self.spaces + [
-            c.function_space for c in self.coefficients if id(c) not in history_of])
+            c.function_space for c in self.coefficients if id(c) not in special])
         arg_tables = [self.layout.table(V) for V in self.spaces]
         directory_offset = int(const_offsets[-1])
         history_slot = {id(h.function): s for s, h in enumerate(self.histories)}
@@ -314,7 +318,9 @@ class CompiledForm:
                                            for c in own])
             coefs = [(self.layout.table(c.function_space), int(coef_offsets[coef_position[id(c)]]),
                       int(own_offsets[j])) for j, c in enumerate(own)
-                     if j in active and id(c) not in history_of]
+                     if j in active and id(c) not in special]
+            constant_values = [(int(own_offsets[j]), fixed_of[id(c)]) for j, c in enumerate(own)
+                               if j in active and id(c) in fixed_of]
             hist = [(int(own_offsets[j]), history_of[id(c)].interpolation,
                      history_slot[id(c)]) for j, c in enumerate(own)
                     if j in active and id(c) in history_of]
@@ -330,7 +336,8 @@ class CompiledForm:
                                   self.layout.shift_offsets)
             kernel = build_wrapper(address, len(self.spaces), arg_tables, coefs,
                                    int(own_offsets[-1]), consts, int(own_const_offsets[-1]),
-                                   layout, two_sided=which == 1, histories=hist)
+                                   layout, two_sided=which == 1, histories=hist,
+                                   fixed=constant_values)
             actives = [coef_position[id(own[j])] for j in active]
             return kernel, np.array(actives + [len(self.coefficients) + which], dtype=np.int8)
 
@@ -343,13 +350,16 @@ class CompiledForm:
                     entities = np.asarray(cpp.domains(integral_type, i), dtype=np.int32)
                     plain = np.array(active, dtype=np.int8)
                     if integral_type != fem.IntegralType.cell:
+                        if cut_cells_only:
+                            raise ValueError("a form on the cut cells only has cell integrals")
                         self._integrals.append(_Integral(integral_type, address, plain,
                                                          entities=entities))
                         continue
                     kernel, actives = wrapper(self.bulk_ufl, self.bulk.ufcx_form, address,
                                               active, 0)
-                    self._integrals.append(_Integral(integral_type, address, plain,
-                                                     xfem_cells_of=entities))
+                    if not cut_cells_only:
+                        self._integrals.append(_Integral(integral_type, address, plain,
+                                                         xfem_cells_of=entities))
                     self._integrals.append(_Integral(integral_type, kernel.address, actives,
                                                      xfem_cells_of=entities, wrapper=kernel))
         if self.crack is not None:
@@ -386,8 +396,8 @@ class Form(fem.Form):
 
 
 def compile_form(form: ufl.Form, space: EnrichedFunctionSpace, *, histories=(),
-                 form_compiler_options: dict | None = None,
-                 jit_options: dict | None = None) -> CompiledForm:
+                 form_compiler_options: dict | None = None, jit_options: dict | None = None,
+                 fixed: dict | None = None, cut_cells_only: bool = False) -> CompiledForm:
     """Compile a UFL form with bulk and crack integrals on an enriched space, once.
 
     Args:
@@ -398,8 +408,14 @@ def compile_form(form: ufl.Form, space: EnrichedFunctionSpace, *, histories=(),
             ``function`` crack integrals use.
         form_compiler_options: passed to FFCx.
         jit_options: passed to FFCx's JIT.
+        fixed: Function → (pieces × dofs) values: coefficients that, on the p-th piece of
+            every cell (side p of a crack), are the polynomial with row p's values in the
+            piece's reference coordinates (e.g. the point selectors of
+            :class:`~dolfinx_xfem.xfem.evaluate.QuadratureEvaluator`).
+        cut_cells_only: integrate the bulk cell integrals over the XFEM cells only.
     """
-    return CompiledForm(form, space, histories, form_compiler_options, jit_options)
+    return CompiledForm(form, space, histories, form_compiler_options, jit_options, fixed,
+                        cut_cells_only)
 
 
 def form(form: ufl.Form, enrichment: Enrichment, *, histories=(),

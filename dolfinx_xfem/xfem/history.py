@@ -4,13 +4,15 @@ Cohesive laws remember the largest opening reached at each point of a crack (pap
 here such values live at the Gauss points of each segment (the points FFCx uses for a ``ds``
 integral of the same quadrature degree). An interface form reads them through
 :attr:`InterfaceHistory.function`, a DG_k Function (k = points − 1) that UFL sees as any
-coefficient; on each segment the wrapper kernel gives it the values stored for that segment
-(the degree-k polynomial through them, so exactly them at the Gauss points). Update
-:attr:`InterfaceHistory.values` only after a step has converged, then :meth:`sync`.
+coefficient (restricted, ``function('+')``, in crack integrals); on each segment the wrapper
+kernel gives it the values stored for that segment (the degree-k polynomial through them, so
+exactly them at the Gauss points). Update :attr:`InterfaceHistory.values` only after a step has
+converged, e.g. from a :class:`~dolfinx_xfem.xfem.evaluate.QuadratureEvaluator` of the law's
+updated history, then :meth:`sync`.
 """
 
 from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.xfem.enrichment import Enrichment, reference_coordinates
+from dolfinx_xfem.xfem.enrichment import Enrichment
 
 import basix
 import numpy as np
@@ -78,74 +80,11 @@ class InterfaceHistory:
         if self.values.size:
             self.constant.value[:] = self.values.ravel()
 
-    def quadrature_points(self) -> np.ndarray:
-        """(segments, points, 2) physical coordinates of the Gauss points."""
-        p, q = self.segments[:, 0], self.segments[:, 1]
-        return p[:, None, :] + self.points[None, :, None] * (q - p)[:, None, :]
-
     def normals(self) -> np.ndarray:
-        """(segments, 2) unit crack normals, pointing to Ω⁺."""
+        """(segments, 2) unit reference crack normals, pointing to Ω⁺."""
         t = self.segments[:, 1] - self.segments[:, 0]
         n = np.stack([-t[:, 1], t[:, 0]], axis=1)
         return n / np.linalg.norm(n, axis=1)[:, None]
-
-    def evaluate(self, w, subspace: int) -> np.ndarray:
-        """(segments, points, block size) values Σ φ_i f_i of a sub-space's field at the points.
-
-        For a crack field (μ_d) that is its value on the crack; for the enriched copy of a
-        field it is the jump (see :meth:`evaluate_jump`).
-        """
-        space = self.enrichment.space
-        mesh = space.function_space.mesh
-        V, dofs = space.collapsed(subspace)
-        bs = V.dofmap.index_map_bs
-        element = V.ufl_element()
-        scalar = element.sub_elements[0] if element.block_size > 1 else element
-        values = w.x.array[dofs].reshape(-1, bs)
-        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
-        points = self.quadrature_points()
-        out = np.zeros((len(self.segments), len(self.points), bs))
-        for s, cell in enumerate(self.enrichment.interface_cells):
-            X = reference_coordinates(geometry[cell], points[s])
-            phi = scalar.basix_element.tabulate(0, X)[0, :, :, 0]
-            out[s] = phi @ values[V.dofmap.list[cell]]
-        return out
-
-    def evaluate_jump(self, w, field: int) -> np.ndarray:
-        """(segments, points, block size) jump [[f]] = Σ φ_i f̃_i of ``field`` at the points."""
-        return self.evaluate(w, self.enrichment.space.enriched_subspace(field))
-
-    def evaluate_average_gradient(self, w, field: int) -> np.ndarray:
-        """(segments, points, bs, 2) gradient of the mean ⟨f⟩ = ½(f⁺ + f⁻) at the points.
-
-        ⟨f⟩ = Σ φ_i (f̂_i + (½ − H(x_i)) f̃_i) (the mean of the two faces' shifts),
-        whose gradient is the mean of the faces' gradients.
-        """
-        enrichment = self.enrichment
-        space = enrichment.space
-        mesh = space.function_space.mesh
-        V, std = space.collapsed(field)
-        _, enr = space.collapsed(space.enriched_subspace(field))
-        slot = space.enriched.index(field)
-        bs = V.dofmap.index_map_bs
-        element = V.ufl_element()
-        scalar = element.sub_elements[0] if element.block_size > 1 else element
-        standard, enriched = w.x.array[std].reshape(-1, bs), w.x.array[enr].reshape(-1, bs)
-        geometry = mesh.geometry.x[mesh.geometry.dofmaps[0]][:, :, :2]
-        points = self.quadrature_points()
-        out = np.zeros((len(self.segments), len(self.points), bs, 2))
-        for s, cell in enumerate(enrichment.interface_cells):
-            x = geometry[cell]
-            jacobian = np.array([x[1] - x[0], x[2] - x[0]]).T
-            X = reference_coordinates(x, points[s])
-            dphi = scalar.basix_element.tabulate(1, X)[1:3, :, :, 0]  # (2, points, nodes)
-            dphi = np.einsum("jk,jpa->pak", np.linalg.inv(jacobian), dphi)  # J⁻ᵀ ∇_X φ
-            nodes = V.dofmap.list[cell]
-            plus, minus = enrichment.interface_shifts[s]
-            shift = 0.5 * (plus[slot] + minus[slot])  # ½ − H(x_i) on enriched nodes
-            mean = standard[nodes] + shift[:, None] * enriched[nodes]
-            out[s] = np.einsum("pak,ab->pbk", dphi, mean)
-        return out
 
     def update(self, enrichment: Enrichment) -> None:
         """Move to a new crack state (same mesh), in place: :attr:`function` stays the same.

@@ -114,7 +114,8 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
                   coefficients: list[tuple[SpaceTable, int, int]], kernel_coefficient_size: int,
                   constants: list[tuple[int, int, int]], kernel_constant_size: int,
                   layout: KernelLayout, two_sided: bool = False,
-                  histories: list[tuple[int, np.ndarray, int]] = ()):
+                  histories: list[tuple[int, np.ndarray, int]] = (),
+                  fixed: list[tuple[int, np.ndarray]] = ()):
     """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
     The work is done by one generic function, compiled once and cached on disk by numba; the
@@ -137,6 +138,10 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
         histories: (offset in the kernel's one-sided coefficients, interpolation matrix
             (nodes × points), slot of its offset in the directory) of each history
             coefficient: its values on record k are L @ values[k], on both sides.
+        fixed: (offset in the kernel's one-sided coefficients, values (pieces × dim)) of each
+            coefficient that takes the same values on the p-th piece of every record
+            (on side p of a crack), whatever the cell: polynomials in the piece's own
+            reference coordinates.
     """
     _COMPILATIONS[0] += 1
     dims = [t.dim for t in arguments] + [1] * (2 - rank)
@@ -155,12 +160,17 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
                          + [[0, 0, 0, 0, 0]], dtype=np.int64)
     hist_info[:, 4] = np.cumsum([0] + [h[1].size for h in histories])
     hist_L = np.concatenate([h[1].ravel() for h in histories] + [np.zeros(1)])
+    # fixed coefficient f: offset in the kernel's data, dim, start in fixed_values
+    fixed_info = np.array([[dst, table.shape[1], 0] for dst, table in fixed] + [[0, 0, 0]],
+                          dtype=np.int64)
+    fixed_info[:, 2] = np.cumsum([0] + [table.size for _, table in fixed])
+    fixed_values = np.concatenate([table.ravel() for _, table in fixed] + [np.zeros(1)])
     sizes = np.array([
         rank, dims[0], dims[1], 2 if two_sided else 1, len(coefficients),
         int(max([1] + [t.dim for t, _, _ in coefficients])),
         max(kernel_coefficient_size, 1), max(kernel_constant_size, 1), len(histories),
         layout.index_offset, layout.directory_offset, layout.which, layout.record_size,
-        layout.piece_size], dtype=np.int64)
+        layout.piece_size, len(fixed)], dtype=np.int64)
     element_dims = np.asarray(layout.element_dims, dtype=np.int64)
     b_offsets = np.asarray(layout.b_offsets, dtype=np.int64)
     shift_offsets = np.asarray(layout.shift_offsets, dtype=np.int64)
@@ -169,8 +179,8 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
     @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
         _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, coef_info,
-             coef_table, const_table, hist_info, hist_L, element_dims, b_offsets,
-             shift_offsets)
+             coef_table, const_table, hist_info, hist_L, fixed_info, fixed_values,
+             element_dims, b_offsets, shift_offsets)
 
     return wrapper
 
@@ -195,12 +205,13 @@ def _call_kernel(typingctx, address, A, w, c, coords, local_index, permutation):
 
 @numba.njit(cache=True)
 def _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, coef_info,
-         coef_table, const_table, hist_info, hist_L, element_dims, b_offsets, shift_offsets):
+         coef_table, const_table, hist_info, hist_L, fixed_info, fixed_values, element_dims,
+         b_offsets, shift_offsets):
     """The wrapper's work (see :func:`build_wrapper`): transfer, call, transfer back."""
     rank, n0, n1, sides = sizes[0], sizes[1], sizes[2], sizes[3]
     num_coefficients, max_coef_dim, w_size, c_size = sizes[4], sizes[5], sizes[6], sizes[7]
     num_histories, index_offset, directory_offset = sizes[8], sizes[9], sizes[10]
-    which, record_size, piece_size = sizes[11], sizes[12], sizes[13]
+    which, record_size, piece_size, num_fixed = sizes[11], sizes[12], sizes[13], sizes[14]
     two_sided = sides == 2
     rows_T = sides * n0 if rank > 0 else 1
     cols_T = sides * n1 if rank > 1 else 1
@@ -254,6 +265,10 @@ def _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, c
                     for j in range(nc):
                         value += hist_L[L0 + a * nc + j] * c[src + j]
                     w_T[sides * dst + s * nr + a] = value
+            for f in range(num_fixed):
+                dst, dim, f0 = fixed_info[f, 0], fixed_info[f, 1], fixed_info[f, 2]
+                for a in range(dim):
+                    w_T[sides * dst + s * dim + a] = fixed_values[f0 + p * dim + a]
             if rank > 0:
                 _transfer(M0[s * n0:(s + 1) * n0, :], rows0, piece, element_dims, b_offsets,
                           shift_offsets)
