@@ -20,6 +20,7 @@ from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
 from dolfinx_xfem.time_stepping import TimeStepping, linear_ramp, run_time_loop
+from dolfinx_xfem.xfem.parallel import collective_errors
 
 import csv
 import dataclasses
@@ -54,7 +55,7 @@ class Loading:
 
 @dataclasses.dataclass(slots=True, frozen=True)
 class Discretisation:
-    """Finite-element choices (MODEL.md: P2 displacement, P1 chemical potential)."""
+    """Finite-element choices (docs/model.md: P2 displacement, P1 chemical potential)."""
 
     displacement_degree: int = 2
     """Lagrange degree of the displacement u."""
@@ -381,8 +382,9 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
     """
     start = _time.perf_counter()
     out = pathlib.Path(study.output.directory)
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
+    with collective_errors(comm):
+        if comm.rank == 0:
+            out.mkdir(parents=True, exist_ok=True)
     problem, cell_tags, facet_tags = create_bead_problem(study, comm, petsc_options)
     cracked = problem.crack_model is not None
     num_dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
@@ -427,8 +429,10 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
     if study.output.pictures:
         pictures.take(history.rows[-1]["time"])
         files += pictures.files
-        if comm.rank == 0:
-            files.append(plot_bead_history(history.rows, out / "bead_history.png", cracked))
+        with collective_errors(comm):
+            if comm.rank == 0:
+                files.append(plot_bead_history(history.rows, out / "bead_history.png",
+                                               cracked))
     wall = _time.perf_counter() - start
     logger.info("bead run finished in %.1f s; results in %s", wall, out)
     return BeadResult(history.rows, files, wall, problem)
@@ -475,10 +479,11 @@ class CrackProfileWriter:
     def __init__(self, problem, path: pathlib.Path, times):
         self.problem, self.path, self.times = problem, pathlib.Path(path), sorted(times)
         self.profiles: dict[float, dict] = {}
-        if problem.mesh.comm.rank == 0:
-            with open(self.path, "w", newline="") as f:
-                csv.writer(f).writerow(["time", "crack", "x", "y", "radius", "opening",
-                                        "crack_potential", "largest_opening"])
+        with collective_errors(problem.mesh.comm):
+            if problem.mesh.comm.rank == 0:
+                with open(self.path, "w", newline="") as f:
+                    csv.writer(f).writerow(["time", "crack", "x", "y", "radius", "opening",
+                                            "crack_potential", "largest_opening"])
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""
@@ -490,13 +495,15 @@ class CrackProfileWriter:
         profile = {name: values[order] for name, values in p.items()}
         profile["radius"] = radius[order]
         self.profiles[record.time] = profile
-        if self.problem.mesh.comm.rank == 0:
-            with open(self.path, "a", newline="") as f:
-                csv.writer(f).writerows(
-                    [record.time, int(c), x, y, r, u, mu, k] for c, (x, y), r, u, mu, k in zip(
-                        profile["crack"], profile["points"], profile["radius"],
-                        profile["opening"], profile["crack_potential"],
-                        profile["largest_opening"], strict=True))
+        with collective_errors(self.problem.mesh.comm):
+            if self.problem.mesh.comm.rank == 0:
+                with open(self.path, "a", newline="") as f:
+                    csv.writer(f).writerows(
+                        [record.time, int(c), x, y, r, u, mu, k]
+                        for c, (x, y), r, u, mu, k in zip(
+                            profile["crack"], profile["points"], profile["radius"],
+                            profile["opening"], profile["crack_potential"],
+                            profile["largest_opening"], strict=True))
 
 
 class _PictureTaker:
@@ -517,14 +524,26 @@ class _PictureTaker:
             self.take(record.time)
 
     def take(self, time: float) -> None:
-        from dolfinx_xfem.plotting import gather_deformed_grid, render_field
+        """Gather the grid (collective), render on rank 0; errors are raised on every rank."""
+        from dolfinx_xfem.plotting import gather_deformed_grid
+
+        p = self.problem
+        if p.crack_model is not None:
+            grid = xfem.gather_split_grid(p.enrichment, p.w, 0, {"chemical_potential": 1})
+        else:
+            grid = gather_deformed_grid(p.mesh, p.u, {
+                "chemical_potential": p.mu,
+                "hoop_effective_stress": self.observables.hoop_effective})
+        with collective_errors(p.mesh.comm):
+            if grid is not None:
+                self._render(grid, time)
+
+    def _render(self, grid, time: float) -> None:
+        from dolfinx_xfem.plotting import render_field
 
         p = self.problem
         tag = f"t{time:09.4f}".replace(".", "p")
         if p.crack_model is not None:
-            grid = xfem.gather_split_grid(p.enrichment, p.w, 0, {"chemical_potential": 1})
-            if grid is None:
-                return
             mu_range = (p.initial_chemical_potential, p.environment.bath_chemical_potential)
             clim = (min(mu_range), max(mu_range))
             self.files.append(render_field(
@@ -539,10 +558,6 @@ class _PictureTaker:
                     title=f"{crack.name}, chemical potential, t = {time:.3g} s",
                     unit="mu [MPa]", cmap="viridis", clim=clim,
                     view=(*(0.48 * mouth), 0.06)))
-            return
-        grid = gather_deformed_grid(p.mesh, p.u, {
-            "chemical_potential": p.mu, "hoop_effective_stress": self.observables.hoop_effective})
-        if grid is None:
             return
         self.files.append(render_field(
             grid, "chemical_potential", self.directory / f"bead_chemical_potential_{tag}.png",

@@ -7,6 +7,7 @@ and the CSV history is flushed after every row.
 from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import collapse, import_dolfinx
+from dolfinx_xfem.xfem.parallel import collective_errors
 
 import csv
 import pathlib
@@ -36,20 +37,22 @@ class HistoryWriter:
         self.columns = dict(columns)
         self.rows: list[dict] = []
         self._file = None
-        if comm.rank == 0:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w", newline="")  # noqa: SIM115  (closed in close())
-            self._writer = csv.DictWriter(self._file, fieldnames=list(self.columns))
-            self._writer.writeheader()
-            self._file.flush()
+        with collective_errors(comm):  # an I/O error on rank 0 is raised on every rank
+            if comm.rank == 0:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._file = open(self.path, "w", newline="")  # noqa: SIM115 (see close())
+                self._writer = csv.DictWriter(self._file, fieldnames=list(self.columns))
+                self._writer.writeheader()
+                self._file.flush()
 
     def __call__(self, record) -> None:
         """Append the row of an accepted step."""
         row = {name: column(record) for name, column in self.columns.items()}
         self.rows.append(row)
-        if self._file is not None:
-            self._writer.writerow(row)
-            self._file.flush()
+        with collective_errors(self.comm):
+            if self._file is not None:
+                self._writer.writerow(row)
+                self._file.flush()
 
     def close(self) -> None:
         """Close the file (rows already written stay on disk)."""
@@ -73,9 +76,9 @@ class SwellingVTXOutput:
     def __init__(self, problem, directory: str | pathlib.Path,
                  extra_scalars: Mapping[str, ufl.core.expr.Expr] | None = None):
         directory = pathlib.Path(directory)
-        if problem.mesh.comm.rank == 0:
-            directory.mkdir(parents=True, exist_ok=True)
-        problem.mesh.comm.barrier()
+        with collective_errors(problem.mesh.comm):
+            if problem.mesh.comm.rank == 0:
+                directory.mkdir(parents=True, exist_ok=True)
         self.problem = problem
         mesh = problem.mesh
         V_u, self._u_map = collapse(problem.W.sub(0))

@@ -608,7 +608,10 @@ class SwellingProblem:
         reason = self.snes.getConvergedReason()
         iterations = self.snes.getIterationNumber()
         history = np.array(self.snes.getConvergenceHistory()[0][: iterations + 1])
-        converged = reason > 0 and np.all(np.isfinite(self.w.x.array))
+        # A non-finite value may appear on some ranks only: all ranks must agree.
+        finite = self.mesh.comm.allreduce(bool(np.all(np.isfinite(self.w.x.array))),
+                                          op=MPI.LAND)
+        converged = reason > 0 and finite
         margin = self.min_fluid_fraction() if converged else -np.inf
         return StepResult(bool(converged), int(iterations), snes_reason_name(reason),
                           float(margin), history)

@@ -1,6 +1,6 @@
 """Linear 1D consolidation of a confined gel column (Terzaghi), derived independently.
 
-The constitutive laws (paper eqs. 15 and 12, as written in ../shared/MODEL.md) are
+The constitutive laws (paper eqs. 15 and 12, as written in docs/model.md) are
 re-implemented in numpy (tests/reference_laws.py) and linearised by central finite differences
 for uniaxial strain F = diag(1, 1 + ε, 1): about the stress-free state, the total stress is
 σ_yy = H_a ε − (μ − μ₀) and the mass balance gives ε_t = c_v ε_yy with c_v = k H_a.

@@ -1,6 +1,6 @@
 """Independent numpy implementations of paper eqs. 12 and 15, for the tests.
 
-Written from ../shared/MODEL.md without using dolfinx_xfem, so that a test comparing the
+Written from docs/model.md without using dolfinx_xfem, so that a test comparing the
 library against them can fail if the library's UFL is wrong.
 """
 

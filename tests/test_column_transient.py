@@ -6,7 +6,7 @@ traction-free top y = L, where μ is the bath value. In this geometry the total 
 uniform and, with a traction-free top, zero at all times.
 
 The reference solution is derived here, independently of the library: the constitutive laws
-(paper eqs. 15 and 12, as written in ../shared/MODEL.md) are re-implemented in numpy and
+(paper eqs. 15 and 12, as written in docs/model.md) are re-implemented in numpy and
 linearised by central finite differences for uniaxial strain F = diag(1, 1 + ε, 1).
 
 Linearisation about the stress-free state (μ₀ = −π(1)): σ_yy = 0 gives

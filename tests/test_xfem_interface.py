@@ -21,8 +21,8 @@ def xfem_form(form, space, enrichment):
     return xfem.create_form(xfem.compile_form(form, space), enrichment)
 
 
-def setup(degree, angle, n=9, centre=(0.48, 0.53)):
-    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, n, n)
+def setup(degree, angle, n=9, centre=(0.48, 0.53), comm=MPI.COMM_SELF):
+    mesh = dolfinx.mesh.create_unit_square(comm, n, n)
     t = np.array([np.cos(angle), np.sin(angle)])
     centre = np.array(centre)
     cut = compute_cut(mesh, Crack([centre - 2 * t, centre + 2 * t]))
@@ -34,7 +34,8 @@ def setup(degree, angle, n=9, centre=(0.48, 0.53)):
 @pytest.mark.parametrize("degree", [1, 2])
 @pytest.mark.parametrize("angle", [0.4, 2.2])
 def test_length_normal_jump_and_average(degree, angle):
-    mesh, space, enrichment, centre, t = setup(degree, angle)
+    """On COMM_WORLD: the crack crosses the partition when run on several ranks."""
+    mesh, space, enrichment, centre, t = setup(degree, angle, comm=MPI.COMM_WORLD)
     n = np.array([-t[1], t[0]])
     W = space.function_space
     w = fem.Function(W)
@@ -53,19 +54,20 @@ def test_length_normal_jump_and_average(degree, angle):
     w.x.array[enr] = np.where(enrichment.active[0][:, None], c, 0.0).ravel()
 
     def integral(expr):
-        return fem.assemble_scalar(xfem_form(expr * dGamma, space, enrichment))
+        return mesh.comm.allreduce(fem.assemble_scalar(xfem_form(expr * dGamma, space,
+                                                                 enrichment)))
 
     assert integral(fem.Constant(mesh, 1.0)) == pytest.approx(length, rel=1e-12)
     # FacetArea on a crack is the length of each segment, so its reciprocal integrates to the
     # number of segments (one per cell that holds the crack).
-    assert integral(1 / ufl.FacetArea(mesh)("+")) == pytest.approx(len(enrichment.interface_cells),
-                                                              rel=1e-12)
+    segments = mesh.comm.allreduce(len(enrichment.interface_cells))
+    assert integral(1 / ufl.FacetArea(mesh)("+")) == pytest.approx(segments, rel=1e-12)
     midpoint = centre + 0.5 * (s0 + s1) * t
     # A DG0 coefficient read on both faces (it is the parent cell's value), next to P1/P2 ones:
     # its slot in the packed two-sided data must not be confused with the field's.
     h = xfem.parent_cell_size(mesh)
-    h_min = float(h.x.array.min())
-    assert np.ptp(h.x.array) == pytest.approx(0.0, abs=1e-14)
+    h_min = 2**0.5 / 9  # the diagonal of every cell of the 9 × 9 mesh
+    np.testing.assert_allclose(h.x.array, h_min, rtol=1e-14)
     for k in range(2):
         assert integral(normal[k]) == pytest.approx(n[k] * length, rel=1e-12, abs=1e-13)
         assert integral(xfem.jump(u)[k]) == pytest.approx(c[k] * length, rel=1e-12)

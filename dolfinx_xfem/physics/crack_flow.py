@@ -7,7 +7,7 @@ Per unit crack length, the mass balance of the fluid in a crack of normal openin
 
 with μ_d the crack chemical potential (the enhanced local pressure) and s the arc length. The
 paper's eq. 11 gives the conductivity k_d = u_n³/(12 μ_visc); the flux is the cubic law, as in
-Abaqus gap flow and OpenGeoSys (../shared/MODEL.md). Closed parts of a crack (u_n ≤ 0) carry
+Abaqus gap flow and OpenGeoSys (docs/model.md). Closed parts of a crack (u_n ≤ 0) carry
 no flow.
 """
 

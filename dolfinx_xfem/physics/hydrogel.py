@@ -60,7 +60,7 @@ def fixed_charge_density(J, reference_density, solid_fraction):
 
     .. math:: c_{fc}(J) = c_{fc0} \frac{1 - n_{s0}}{J - n_{s0}}
 
-    This is the choice of ../shared/MODEL.md; the paper (eq. 12) gives no formula.
+    This is the choice of docs/model.md; the paper (eq. 12) gives no formula.
     """
     return reference_density * (1 - solid_fraction) / (J - solid_fraction)
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.crack import Crack
+from dolfinx_xfem.xfem.parallel import collective_errors
 
 import dataclasses
 
@@ -100,6 +101,12 @@ def _cell_vertices(mesh) -> np.ndarray:
     area2 = _cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
     x[area2 < 0] = x[area2 < 0][:, [0, 2, 1]]
     return x
+
+
+def _centroid(triangle: np.ndarray) -> str:
+    """A cell's centroid, for messages (the same on every rank, unlike local indices)."""
+    x, y = triangle.mean(axis=0)
+    return f"({x:.6g}, {y:.6g})"
 
 
 def _cross(a, b):
@@ -265,7 +272,8 @@ def compute_cut(mesh, cracks) -> CutData:
     """Cut the local cells (owned and ghost) of a triangle mesh by the given cracks.
 
     Raises:
-        ValueError: if a cell is crossed by two cracks or twice by one crack.
+        ValueError: if a cell is crossed by two cracks or twice by one crack (on every rank,
+            whichever rank holds the cell).
     """
     cracks = [cracks] if isinstance(cracks, Crack) else list(cracks)
     vertices = _cell_vertices(mesh)
@@ -289,56 +297,61 @@ def compute_cut(mesh, cracks) -> CutData:
     crack_cells = []
     centroid_distance = np.full(num_cells, np.inf)
     nearest = np.zeros(num_cells, dtype=np.int32)
-    for c, crack in enumerate(snapped):
-        distance = crack.signed_distance(vertices.mean(axis=1))
-        closer = np.abs(distance) < np.abs(centroid_distance)
-        centroid_distance[closer] = distance[closer]
-        nearest[closer] = c
-        pieces: dict[int, list] = {}
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(crack.points, axis=0),
-                                                               axis=1))])
-        for k, (a, b) in enumerate(crack.segments):
-            seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
-            candidates = np.nonzero(np.all(lo - tolerance <= seg_hi, axis=1)
-                                    & np.all(hi + tolerance >= seg_lo, axis=1))[0]
-            length = np.linalg.norm(b - a)
-            # Only cells with vertices on both sides of (or on) the segment's line can hold it.
-            normal = np.array([a[1] - b[1], b[0] - a[0]]) / length
-            side = (vertices[candidates] - a) @ normal
-            candidates = candidates[(side.min(axis=1) <= tolerance)
-                                    & (side.max(axis=1) >= -tolerance)]
-            for cell in candidates:
-                clipped = _clip_segment(vertices[cell], a, b, tolerance)
-                if clipped is None or (clipped[1] - clipped[0]) * length <= tolerance:
+    # Refusals below concern local cells: agreed over the ranks, raised on every one.
+    with collective_errors(mesh.comm):
+        for c, crack in enumerate(snapped):
+            distance = crack.signed_distance(vertices.mean(axis=1))
+            closer = np.abs(distance) < np.abs(centroid_distance)
+            centroid_distance[closer] = distance[closer]
+            nearest[closer] = c
+            pieces: dict[int, list] = {}
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(crack.points, axis=0),
+                                                                   axis=1))])
+            for k, (a, b) in enumerate(crack.segments):
+                seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
+                candidates = np.nonzero(np.all(lo - tolerance <= seg_hi, axis=1)
+                                        & np.all(hi + tolerance >= seg_lo, axis=1))[0]
+                length = np.linalg.norm(b - a)
+                # Only cells with vertices on both sides of (or on) the segment's line can hold it.
+                normal = np.array([a[1] - b[1], b[0] - a[0]]) / length
+                side = (vertices[candidates] - a) @ normal
+                candidates = candidates[(side.min(axis=1) <= tolerance)
+                                        & (side.max(axis=1) >= -tolerance)]
+                for cell in candidates:
+                    clipped = _clip_segment(vertices[cell], a, b, tolerance)
+                    if clipped is None or (clipped[1] - clipped[0]) * length <= tolerance:
+                        continue
+                    s0, s1 = clipped
+                    pieces.setdefault(cell, []).append(
+                        (arc[k] + s0 * length, arc[k] + s1 * length, a + s0 * (b - a),
+                         a + s1 * (b - a)))
+            for cell, chain in pieces.items():
+                chain.sort(key=lambda piece: piece[0])
+                for prev, nxt in zip(chain[:-1], chain[1:], strict=False):
+                    if nxt[0] - prev[1] > tolerance:
+                        raise ValueError(f"crack '{crack.name}' crosses the cell at "
+                                         f"{_centroid(vertices[cell])} twice; refine the mesh "
+                                         "or straighten the crack")
+                if owner[cell] >= 0 and owner[cell] != c:
+                    first = snapped[owner[cell]].name
+                    raise ValueError(f"the cell at {_centroid(vertices[cell])} is crossed by "
+                                     f"cracks '{first}' and '{crack.name}'; refine the mesh or "
+                                     "move the cracks apart")
+                owner[cell] = c
+                kind, cell_pieces, segment, side = _split_cell(vertices[cell], chain[0][2],
+                                                               chain[-1][3], tolerance)
+                if kind == "touch":
                     continue
-                s0, s1 = clipped
-                pieces.setdefault(cell, []).append(
-                    (arc[k] + s0 * length, arc[k] + s1 * length, a + s0 * (b - a),
-                     a + s1 * (b - a)))
-        for cell, chain in pieces.items():
-            chain.sort(key=lambda piece: piece[0])
-            for prev, nxt in zip(chain[:-1], chain[1:], strict=False):
-                if nxt[0] - prev[1] > tolerance:
-                    raise ValueError(f"crack '{crack.name}' crosses cell {cell} twice; refine "
-                                     "the mesh or straighten the crack")
-            if owner[cell] >= 0 and owner[cell] != c:
-                raise ValueError(f"cell {cell} is crossed by cracks '{snapped[owner[cell]].name}'"
-                                 f" and '{crack.name}'; refine the mesh or move the cracks apart")
-            owner[cell] = c
-            kind, cell_pieces, segment, side = _split_cell(vertices[cell], chain[0][2],
-                                                           chain[-1][3], tolerance)
-            if kind == "touch":
-                continue
-            crack_cells.append(cell)
-            cell_side[cell] = side
-            for tri, piece_side in cell_pieces:
-                subs.append(tri)
-                sub_cell.append(cell)
-                sub_side.append(piece_side)
-            if segment is not None:
-                segs.append(segment)
-                seg_cell.append(cell)
-                seg_crack.append(c)
+                crack_cells.append(cell)
+                cell_side[cell] = side
+                for tri, piece_side in cell_pieces:
+                    subs.append(tri)
+                    sub_cell.append(cell)
+                    sub_side.append(piece_side)
+                if segment is not None:
+                    segs.append(segment)
+                    seg_cell.append(cell)
+                    seg_crack.append(c)
     others = cell_side < 0
     others[np.asarray(crack_cells, dtype=np.int64)] = False
     cell_side[others] = (centroid_distance[others] >= 0).astype(np.int8)

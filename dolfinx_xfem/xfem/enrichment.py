@@ -1,6 +1,6 @@
 """Which nodes are enriched, which cells need cut-cell integration, and what each piece sees.
 
-Rules (per enriched field, DESIGN.md "Enrichment that keeps the sparsity fixed"):
+Rules (per enriched field, docs/design.md "Enrichment that keeps the space fixed"):
 
 * H(x_i) of a node is 1 on Ω⁺ and for nodes within the tolerance of the crack, else 0;
 * a node is enriched if it belongs to a cell that the crack goes through (split, or along one
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.cut import CutData
+from dolfinx_xfem.xfem.parallel import collective_errors
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
 
 import numpy as np
@@ -98,9 +99,11 @@ class Enrichment:
             self.bcs.append(self._zero_inactive(space, field, ~on_crack))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
         self.xfem_cell_marker = nonzero_cells  # owned and ghost cells
-        self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
-        self._build_pieces(mesh, split)
-        self._build_interface(mesh)
+        # Local refusals (cracks too close): agreed over the ranks, raised on every one.
+        with collective_errors(mesh.comm):
+            self._check_separation(np.nonzero(nonzero_cells)[0], nonzero_by_field, node_crack)
+            self._build_pieces(mesh, split)
+            self._build_interface(mesh)
 
     @staticmethod
     def _node_heaviside(cut: CutData, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,8 +131,11 @@ class Enrichment:
                 cell = cells[bad[0]]
                 pair = sorted({int(cut.cell_crack[cell]), *seen[bad[0]].tolist()})
                 names = " and ".join(f"'{cut.cracks[c].name}'" for c in pair)
-                raise ValueError(f"the enriched zones of cracks {names} overlap (cell {cell}); "
-                                 "cracks must be at least two elements apart")
+                x, y = self.space.function_space.mesh.geometry.x[
+                    self.space.function_space.mesh.geometry.dofmaps[0][cell], :2].mean(axis=0)
+                raise ValueError(f"the enriched zones of cracks {names} overlap (at "
+                                 f"({x:.6g}, {y:.6g})); cracks must be at least two elements "
+                                 "apart")
 
     @staticmethod
     def _on_tip_edges(cut: CutData, x: np.ndarray) -> np.ndarray:
@@ -219,7 +225,7 @@ class Enrichment:
         """Dofs of sub-space ``field`` on the boundary facets where a crack meets the boundary.
 
         A crack with a mouth on the outer surface is open to the bath there: hold its crack
-        field (μ_d) at the bath value on these dofs (MODEL.md, "Crack laws").
+        field (μ_d) at the bath value on these dofs (docs/model.md, "Crack laws").
 
         Args:
             field: the sub-space.

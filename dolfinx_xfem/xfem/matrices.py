@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.parallel import collective_errors
 
 import numpy as np
 from petsc4py import PETSc
@@ -51,8 +52,9 @@ def create_matrix(enrichment: Enrichment) -> PETSc.Mat:
         raise NotImplementedError("create_matrix expects a mixed (unblocked) enriched space")
     num_cells = mesh.topology.index_map(2).size_local + mesh.topology.index_map(2).num_ghosts
     xfem = enrichment.xfem_cell_marker[:num_cells]
-    if not xfem[enrichment.interface_cells].all():
-        raise RuntimeError("a cell that holds a crack segment is not an XFEM cell")
+    with collective_errors(mesh.comm):
+        if not xfem[enrichment.interface_cells].all():
+            raise RuntimeError("a cell that holds a crack segment is not an XFEM cell")
     plain_cells = np.nonzero(~xfem)[0].astype(np.int32)
     xfem_cells = np.nonzero(xfem)[0].astype(np.int32)
     standard = [f for f in range(space.num_fields) if f not in space.crack_fields]

@@ -2,7 +2,7 @@ r"""Heaviside-enriched function spaces: standard fields and their enriched copie
 
 For fields f₀ … f_{m−1} (e.g. P2 displacement, P1 chemical potential) the enriched space is
 the dolfinx mixed space (f₀, …, f_{m−1}, f̃₀, …) with a full-mesh copy f̃ of every enriched
-field. The shifted-Heaviside enrichment (DESIGN.md)
+field. The shifted-Heaviside enrichment (docs/design.md)
 
 .. math:: u = \sum_i \phi_i \hat u_i + \sum_{i \in E} \phi_i (H(x) - H(x_i)) \tilde u_i
 
