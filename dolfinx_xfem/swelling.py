@@ -382,10 +382,15 @@ class SwellingProblem:
         on new crack nodes takes the mean of the faces' μ there, and the cohesive history of
         unchanged segments is kept; new points start at ``new_largest_opening`` (default 0,
         a fresh cohesive crack). Nothing is compiled. Listeners in
-        :attr:`crack_state_listeners` (output writers) are told of the new enrichment.
+        :attr:`crack_state_listeners` (output writers) are told of the new enrichment. Timed
+        as ``~Gel: update cracks``.
         """
         if self.crack_model is None:
             raise ValueError("update_cracks needs a problem with a crack_model")
+        with dolfinx.common.Timer("~Gel: update cracks"):
+            self._update_cracks(cracks, new_largest_opening)
+
+    def _update_cracks(self, cracks, new_largest_opening) -> None:
         self.cracks = list(cracks)
         self.cut = xfem.compute_cut(self.mesh, self.cracks)
         self.enrichment = xfem.Enrichment(self.space, self.cut)

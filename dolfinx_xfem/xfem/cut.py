@@ -271,10 +271,17 @@ def _split_cell(tri: np.ndarray, entry: np.ndarray, exit_: np.ndarray, tol: floa
 def compute_cut(mesh, cracks) -> CutData:
     """Cut the local cells (owned and ghost) of a triangle mesh by the given cracks.
 
+    Timed as ``~XFEM: compute cut`` (dolfinx ``list_timings``).
+
     Raises:
         ValueError: if a cell is crossed by two cracks or twice by one crack (on every rank,
             whichever rank holds the cell).
     """
+    with dolfinx.common.Timer("~XFEM: compute cut"):
+        return _compute_cut(mesh, cracks)
+
+
+def _compute_cut(mesh, cracks) -> CutData:
     cracks = [cracks] if isinstance(cracks, Crack) else list(cracks)
     vertices = _cell_vertices(mesh)
     num_cells = len(vertices)

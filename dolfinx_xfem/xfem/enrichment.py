@@ -55,6 +55,10 @@ class Enrichment:
     """
 
     def __init__(self, space: EnrichedFunctionSpace, cut: CutData):
+        with dolfinx.common.Timer("~XFEM: enrichment"):
+            self._build(space, cut)
+
+    def _build(self, space: EnrichedFunctionSpace, cut: CutData) -> None:
         self.space, self.cut = space, cut
         W = space.function_space
         mesh = W.mesh

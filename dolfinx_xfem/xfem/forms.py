@@ -400,6 +400,8 @@ def compile_form(form: ufl.Form, space: EnrichedFunctionSpace, *, histories=(),
                  fixed: dict | None = None, cut_cells_only: bool = False) -> CompiledForm:
     """Compile a UFL form with bulk and crack integrals on an enriched space, once.
 
+    Timed as ``~XFEM: compile form``.
+
     Args:
         form: the UFL form, on the fields of ``space.function_space`` (see the module
             docstring for what fields and restrictions mean on cut cells and cracks).
@@ -414,8 +416,9 @@ def compile_form(form: ufl.Form, space: EnrichedFunctionSpace, *, histories=(),
             :class:`~dolfinx_xfem.xfem.evaluate.QuadratureEvaluator`).
         cut_cells_only: integrate the bulk cell integrals over the XFEM cells only.
     """
-    return CompiledForm(form, space, histories, form_compiler_options, jit_options, fixed,
-                        cut_cells_only)
+    with dolfinx.common.Timer("~XFEM: compile form"):
+        return CompiledForm(form, space, histories, form_compiler_options, jit_options, fixed,
+                            cut_cells_only)
 
 
 def form(form: ufl.Form, enrichment: Enrichment, *, histories=(),
@@ -443,11 +446,18 @@ def _record_index(space, cells: np.ndarray) -> fem.Function:
 def create_form(compiled: CompiledForm, enrichment: Enrichment) -> Form:
     """The dolfinx Form of ``compiled`` on the crack state of ``enrichment``; no compilation.
 
+    Timed as ``~XFEM: create form``.
+
     Raises:
         ValueError: if the enrichment is of another space, or a history is on another crack
             state (call its ``update`` first).
         NotImplementedError: for bulk facet integrals over XFEM cells (not supported yet).
     """
+    with dolfinx.common.Timer("~XFEM: create form"):
+        return _create_form(compiled, enrichment)
+
+
+def _create_form(compiled: CompiledForm, enrichment: Enrichment) -> Form:
     if enrichment.space is not compiled.space:
         raise ValueError("create_form: the enrichment is of another enriched space than the "
                          "compiled form's")

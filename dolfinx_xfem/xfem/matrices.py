@@ -43,8 +43,14 @@ def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
 def create_matrix(enrichment: Enrichment) -> PETSc.Mat:
     """An AIJ matrix for bilinear forms on ``enrichment``'s space, with the pruned pattern.
 
-    Rebuild it when the crack state changes (a new enrichment).
+    Rebuild it when the crack state changes (a new enrichment). Timed as
+    ``~XFEM: create matrix``.
     """
+    with dolfinx.common.Timer("~XFEM: create matrix"):
+        return _create_matrix(enrichment)
+
+
+def _create_matrix(enrichment: Enrichment) -> PETSc.Mat:
     space = enrichment.space
     W = space.function_space
     mesh = W.mesh

@@ -84,7 +84,13 @@ class NonlinearProblem:
             bcs: the Dirichlet conditions of the new state (the enrichment's are added).
             crack_field_values: given the dofs of crack fields that the new state frees (they
                 were held at 0), returns their values; by default they stay 0.
+
+        Timed as ``~XFEM: update problem``.
         """
+        with dolfinx.common.Timer("~XFEM: update problem"):
+            self._update(enrichment, bcs, crack_field_values)
+
+    def _update(self, enrichment, bcs, crack_field_values) -> None:
         old = getattr(self, "enrichment", None)
         self.enrichment = enrichment
         self.F = create_form(self.compiled_F, enrichment)
