@@ -4,8 +4,9 @@ For the cracked bead (the paper's initial crack, surface sizes 0.02 and 0.01 mm)
 gel square of about 1e4 and 1e5 cells, each in its own process: run to an open crack, time one
 cracked step (median of three attempts of the same step), grow the crack by one element
 (``SwellingProblem.update_cracks``: cut, enrichment, history, conditions, forms, matrix,
-solver) and time the first step after it, whose extra cost over a second attempt of the same
-step is the new MUMPS analysis. Reports
+solver; the new segment pre-softened like the initial crack) and time the first step after
+it, whose extra cost over a second attempt of the same step is the new MUMPS analysis.
+Reports
 
 * ``update``: update_cracks, with its phases from the library's dolfinx Timers;
 * ``first solve extra``: the first step after the update minus a repeated one;
@@ -98,18 +99,21 @@ def run_single(case: str) -> dict:
     before = {name: timing(name)[1].total_seconds() for name in PHASES}
     xfem_cells = len(problem.enrichment.xfem_cells)
     start = time.perf_counter()
-    problem.update_cracks([grown], new_largest_opening=0.0)
+    # The new segment without cohesion, like the pre-softened crack: a fresh cohesive segment
+    # makes Newton cycle at 0.01 mm (noted for the growth issue), which is not what is timed.
+    problem.update_cracks([grown], new_largest_opening=2.0)
     update = time.perf_counter() - start
     phases = {name: timing(name)[1].total_seconds() - before[name] for name in PHASES}
     first = timed_step(problem, dt)
     again = statistics.median(timed_step(problem, dt) for _ in range(2))
     mesh = problem.mesh
+    phase_columns = {name.split(": ")[1].replace(" ", "_") + "_s": seconds
+                     for name, seconds in phases.items()}
     return {"case": case, "cells": mesh.topology.index_map(2).size_global,
-            "dofs": problem.W.dofmap.index_map.size_global,
-            "xfem_cells_before": xfem_cells, "xfem_cells_after": len(problem.enrichment.xfem_cells),
-            "step_s": step, "update_s": update, "first_solve_extra_s": first - again,
-            "ratio": (update + first - again) / step, **{k[8:].replace(" ", "_") + "_s": v
-                                                          for k, v in phases.items()}}
+            "dofs": problem.W.dofmap.index_map.size_global, "xfem_cells_before": xfem_cells,
+            "xfem_cells_after": len(problem.enrichment.xfem_cells), "step_s": step,
+            "update_s": update, "first_solve_extra_s": first - again,
+            "ratio": (update + first - again) / step, **phase_columns}
 
 
 def main() -> int:

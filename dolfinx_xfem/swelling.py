@@ -415,12 +415,15 @@ class SwellingProblem:
     def _faces_mean_chemical_potential(self, dofs: np.ndarray) -> np.ndarray:
         """⟨μ⟩ = μ̂ + (½ − H(x_i)) μ̃ at the nodes of the given μ_d dofs (the same P1 nodes)."""
         space = self.space
-        _, crack_map = space.collapsed(CRACK_POTENTIAL)
-        _, std = space.collapsed(CHEMICAL_POTENTIAL)
+        V_d, crack_map = space.collapsed(CRACK_POTENTIAL)
+        V_mu, std = space.collapsed(CHEMICAL_POTENTIAL)
         _, enr = space.collapsed(space.enriched_subspace(CHEMICAL_POTENTIAL))
         position = np.full(len(self.w.x.array), -1, dtype=np.int64)
         position[crack_map] = np.arange(len(crack_map))
-        nodes = position[dofs]
+        # the same P1 node in μ's numbering, through the cells' dof lists
+        node_of = np.empty(len(crack_map), dtype=np.int64)
+        node_of[V_d.dofmap.list.ravel()] = V_mu.dofmap.list.ravel()
+        nodes = node_of[position[dofs]]
         slot = space.enriched.index(CHEMICAL_POTENTIAL)
         H = self.enrichment.node_side[slot][nodes]
         active = self.enrichment.active[slot][nodes]

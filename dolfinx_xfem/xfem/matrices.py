@@ -77,11 +77,15 @@ def _create_matrix(enrichment: Enrichment) -> PETSc.Mat:
     # Fill the whole pattern once, so that it stays the matrix's structure: AIJ assembly drops
     # preallocated entries that were never set, and zeros are ignored from here on; a pattern
     # that changed from one Newton iteration to the next would defeat the solver's analysis.
-    for dofs in blocks:
-        A.setValuesLocal(dofs, dofs, np.zeros((len(dofs), len(dofs))),
-                         addv=PETSc.InsertMode.ADD_VALUES)
-    for d in diagonal:
-        A.setValueLocal(d, d, 0.0, addv=PETSc.InsertMode.ADD_VALUES)
+    # One call for all owned rows (the graph lists the ghost rows after them), in global
+    # column numbering.
+    columns, offsets = pattern.graph
+    offsets = offsets[:imap.size_local + 1]
+    columns = columns[:offsets[-1]]
+    global_columns = pattern.index_map(1).local_to_global(np.asarray(columns, dtype=np.int32))
+    A.setValuesCSR(np.asarray(offsets, dtype=PETSc.IntType),
+                   np.asarray(global_columns, dtype=PETSc.IntType),
+                   np.zeros(len(columns)), addv=PETSc.InsertMode.ADD_VALUES)
     A.assemble()
     A.setOption(PETSc.Mat.Option.IGNORE_ZERO_ENTRIES, True)
     return A
