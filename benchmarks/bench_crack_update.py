@@ -9,8 +9,11 @@ it, whose extra cost over a second attempt of the same step is the new MUMPS ana
 Reports
 
 * ``update``: update_cracks, with its phases from the library's dolfinx Timers;
-* ``first solve extra``: the first step after the update minus a repeated one;
-* ``ratio``: (update + first solve extra) / cracked step;
+* ``analysis``: the new MUMPS analysis the new pattern needs: the first set-up of the
+  preconditioner on the new matrix minus a second one (factorisation only);
+* ``ratio``: (update + analysis) / cracked step;
+* Newton iterations of the step before, of the first step after the update and of a repeat
+  (more iterations after it are the physics of the longer crack, not a cost of the update);
 * the number of cells and of XFEM cells, so that the scaling of each phase with the mesh and
   with the cut cells can be read from two sizes.
 
@@ -76,14 +79,31 @@ def build(case: str):
     return problem, grown
 
 
-def timed_step(problem, dt: float) -> float:
+def timed_step(problem, dt: float) -> tuple[float, int]:
+    """(wall time, Newton iterations) of one attempt of the step; the state goes back."""
     start = time.perf_counter()
     result = problem.solve_step(dt)
     elapsed = time.perf_counter() - start
     if not result.accepted:
         raise RuntimeError(f"the timed step failed: {result.reason}")
     problem.reject()
-    return elapsed
+    return elapsed, result.iterations
+
+
+def factorisation_times(problem) -> tuple[float, float]:
+    """(first, second) PC set-up of the current Jacobian: analysis + factorisation, then the
+    factorisation alone (the matrix marked changed, its pattern not)."""
+    nonlinear = problem.problem
+    nonlinear.solver.computeJacobian(nonlinear.x, nonlinear.A)
+    ksp = nonlinear.solver.getKSP()
+    times = []
+    for _ in range(2):
+        nonlinear.A.shift(0.0)  # a new state of the values: the factorisation is redone
+        ksp.setOperators(nonlinear.A)
+        start = time.perf_counter()
+        ksp.setUp()
+        times.append(time.perf_counter() - start)
+    return times[0], times[1]
 
 
 def run_single(case: str) -> dict:
@@ -95,7 +115,8 @@ def run_single(case: str) -> dict:
 
     problem, grown = build(case)
     dt = 0.01
-    step = statistics.median(timed_step(problem, dt) for _ in range(3))
+    attempts = [timed_step(problem, dt) for _ in range(3)]
+    step = statistics.median(t for t, _ in attempts)
     before = {name: timing(name)[1].total_seconds() for name in PHASES}
     xfem_cells = len(problem.enrichment.xfem_cells)
     start = time.perf_counter()
@@ -104,8 +125,10 @@ def run_single(case: str) -> dict:
     problem.update_cracks([grown], new_largest_opening=2.0)
     update = time.perf_counter() - start
     phases = {name: timing(name)[1].total_seconds() - before[name] for name in PHASES}
-    first = timed_step(problem, dt)
-    again = statistics.median(timed_step(problem, dt) for _ in range(2))
+    with_analysis, factorisation = factorisation_times(problem)
+    first, first_iterations = timed_step(problem, dt)
+    again_attempts = [timed_step(problem, dt) for _ in range(2)]
+    again = statistics.median(t for t, _ in again_attempts)
     mesh = problem.mesh
     phase_columns = {name.split(": ")[1].replace(" ", "_") + "_s": seconds
                      for name, seconds in phases.items()}
@@ -113,7 +136,10 @@ def run_single(case: str) -> dict:
             "dofs": problem.W.dofmap.index_map.size_global, "xfem_cells_before": xfem_cells,
             "xfem_cells_after": len(problem.enrichment.xfem_cells), "step_s": step,
             "update_s": update, "first_solve_extra_s": first - again,
-            "ratio": (update + first - again) / step, **phase_columns}
+            "newton_before": attempts[0][1], "newton_first_after": first_iterations,
+            "newton_after": again_attempts[0][1], "analysis_s": with_analysis - factorisation,
+            "factorisation_s": factorisation,
+            "ratio": (update + with_analysis - factorisation) / step, **phase_columns}
 
 
 def main() -> int:
@@ -139,9 +165,11 @@ def main() -> int:
               f"{r['xfem_cells_before']} -> {r['xfem_cells_after']}; step {r['step_s']:.3f} s, "
               f"update {r['update_s']:.3f} s (cut {r['compute_cut_s']:.3f}, enrichment "
               f"{r['enrichment_s']:.3f}, forms {r['create_form_s']:.3f}, matrix "
-              f"{r['create_matrix_s']:.3f}, problem {r['update_problem_s']:.3f}), first solve "
-              f"+{r['first_solve_extra_s']:.3f} s; update / step = {r['ratio']:.2f}",
-              flush=True)
+              f"{r['create_matrix_s']:.3f}, problem {r['update_problem_s']:.3f}), new MUMPS "
+              f"analysis {r['analysis_s']:.3f} s (factorisation {r['factorisation_s']:.3f} s); "
+              f"(update + analysis) / step = {r['ratio']:.2f}; Newton its per step "
+              f"{r['newton_before']} before, {r['newton_first_after']} first after, "
+              f"{r['newton_after']} again", flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)

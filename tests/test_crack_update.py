@@ -3,7 +3,8 @@
 * ``update_cracks`` with the same cracks: the next step is the same to 1e-14.
 * After a segment is added at the tip: u and μ at 1000 random points are unchanged to 1e-14
   (newly enriched unknowns start at 0), so is the fluid in the gel and the cracks (1e-12),
-  the cohesive history of the old segments is kept, and neither FFCx nor numba compile.
+  the cohesive history of the old segments is kept, neither FFCx nor numba compile, and the
+  matrix serves on (its pattern holds the cells around the cracks).
 """
 
 import dolfinx_xfem as dx
@@ -119,10 +120,14 @@ def test_a_grown_crack_keeps_the_fields_and_compiles_nothing(monkeypatch):
     monkeypatch.setattr(dolfinx.jit, "ffcx_jit",
                         lambda *a, **k: ffcx_calls.append(1) or jit(*a, **k))
     compiled = compilation_count()
-    grown = problem.cracks[0].grow(problem.cracks[0].points[-1] + np.array([0.05, -0.25]))
+    matrix = problem.problem.A
+    grown = problem.cracks[0].grow(problem.cracks[0].points[-1] + np.array([0.02, -0.1]))
     problem.update_cracks([grown], new_largest_opening=1.5)
     assert compilation_count() == compiled and not ffcx_calls
     monkeypatch.undo()
+    # One element further: within the cells the matrix was made for, so it serves on (and a
+    # direct solver keeps its analysis); the step below checks that it is right.
+    assert problem.problem.A is matrix
     assert len(problem.enrichment.interface_cells) > len(kappa_before)
 
     after = total_fields(problem, points)
@@ -140,5 +145,8 @@ def test_a_grown_crack_keeps_the_fields_and_compiles_nothing(monkeypatch):
             np.testing.assert_array_equal(values, kappa_before[cell])
         else:
             assert np.all(values == 1.5)  # new segments take the value named
-    # The grown problem steps on.
+    # The grown problem steps on; three elements further the matrix is made anew.
+    next_step(problem)
+    problem.update_cracks([grown.grow(grown.points[-1] + np.array([0.05, -0.3]))])
+    assert problem.problem.A is not matrix
     next_step(problem)

@@ -7,7 +7,8 @@ non-zeros that can ever be non-zero, and a direct solver factorises them all.
 :func:`create_matrix` gives a matrix whose pattern holds, per cell, only what can be non-zero:
 
 * cells away from the cracks: the standard fields (not the crack fields) with each other;
-* XFEM cells: all the cell's dofs;
+* XFEM cells (and, if asked, cells around them kept for later crack states): all the cell's
+  dofs;
 * the diagonal of every dof (Dirichlet rows, fixed enriched dofs).
 
 Assembling into it needs ``MAT_IGNORE_ZERO_ENTRIES`` (set here): dolfinx inserts the whole
@@ -21,11 +22,12 @@ from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.parallel import collective_errors
 
 import numpy as np
+from mpi4py import MPI
 from petsc4py import PETSc
 
 dolfinx = import_dolfinx()
 
-__all__ = ["create_matrix"]
+__all__ = ["covers", "create_matrix", "reserve_cells"]
 
 
 def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
@@ -40,17 +42,49 @@ def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
     return np.hstack(blocks).astype(np.int32)
 
 
-def create_matrix(enrichment: Enrichment) -> PETSc.Mat:
+def create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None = None) -> PETSc.Mat:
     """An AIJ matrix for bilinear forms on ``enrichment``'s space, with the pruned pattern.
 
-    Rebuild it when the crack state changes (a new enrichment). Timed as
-    ``~XFEM: create matrix``.
+    Args:
+        enrichment: the crack state.
+        full_cells: a marker over the local cells (owned and ghost) of the cells that get the
+            couplings of all their dofs; it must cover the XFEM cells (the default: those
+            alone). A wider set (:func:`reserve_cells`) lets the matrix serve later crack
+            states whose XFEM cells it still covers, without a new matrix or a new analysis
+            of its pattern by a direct solver.
+
+    Timed as ``~XFEM: create matrix``.
     """
     with dolfinx.common.Timer("~XFEM: create matrix"):
-        return _create_matrix(enrichment)
+        return _create_matrix(enrichment, full_cells)
 
 
-def _create_matrix(enrichment: Enrichment) -> PETSc.Mat:
+def reserve_cells(enrichment: Enrichment, layers: int = 2) -> np.ndarray:
+    """The XFEM cells and ``layers`` layers of cells around them (sharing a vertex), as a marker.
+
+    A crack that grows by an element, or a node that becomes enriched next to the cracks, stays
+    within it.
+    """
+    mesh = enrichment.space.function_space.mesh
+    mesh.topology.create_connectivity(2, 0)
+    cell_vertices = mesh.topology.connectivity(2, 0).array.reshape(-1, 3)
+    num_vertices = mesh.topology.index_map(0).size_local + mesh.topology.index_map(0).num_ghosts
+    marker = enrichment.xfem_cell_marker[:len(cell_vertices)].copy()
+    for _ in range(layers):
+        touched = np.zeros(num_vertices, dtype=bool)
+        touched[cell_vertices[marker].ravel()] = True
+        marker = touched[cell_vertices].any(axis=1)
+    return marker
+
+
+def covers(full_cells: np.ndarray, enrichment: Enrichment) -> bool:
+    """Whether a matrix made with ``full_cells`` serves ``enrichment`` (agreed over ranks)."""
+    comm = enrichment.space.function_space.mesh.comm
+    xfem = enrichment.xfem_cell_marker[:len(full_cells)]
+    return bool(comm.allreduce(bool(np.all(full_cells[xfem])), op=MPI.LAND))
+
+
+def _create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None) -> PETSc.Mat:
     space = enrichment.space
     W = space.function_space
     mesh = W.mesh
@@ -61,8 +95,12 @@ def _create_matrix(enrichment: Enrichment) -> PETSc.Mat:
     with collective_errors(mesh.comm):
         if not xfem[enrichment.interface_cells].all():
             raise RuntimeError("a cell that holds a crack segment is not an XFEM cell")
-    plain_cells = np.nonzero(~xfem)[0].astype(np.int32)
-    xfem_cells = np.nonzero(xfem)[0].astype(np.int32)
+    if full_cells is None:
+        full_cells = xfem
+    elif not np.all(full_cells[xfem]):
+        raise ValueError("create_matrix: full_cells must cover the XFEM cells")
+    plain_cells = np.nonzero(~full_cells)[0].astype(np.int32)
+    xfem_cells = np.nonzero(full_cells)[0].astype(np.int32)
     standard = [f for f in range(space.num_fields) if f not in space.crack_fields]
     imap = W.dofmap.index_map
     blocks = list(_cell_dofs(space, standard, plain_cells)) + [

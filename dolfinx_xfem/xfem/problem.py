@@ -1,5 +1,9 @@
 """A nonlinear problem on an enriched space whose cracks can change: SNES with its own matrix.
 
+The matrix keeps the couplings of the cells around the cracks too (two layers by default), so
+that a crack state whose XFEM cells stay within them reuses it: no new matrix, and a direct
+solver keeps its analysis of the pattern.
+
 :class:`NonlinearProblem` is what :class:`dolfinx.fem.petsc.NonlinearProblem` is for a plain
 space, for compiled XFEM forms: it owns the residual and Jacobian Forms of the current crack
 state, a Jacobian matrix without the structural zeros of enriched and crack fields
@@ -15,7 +19,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import CompiledForm, compile_form, create_form
-from dolfinx_xfem.xfem.matrices import create_matrix
+from dolfinx_xfem.xfem.matrices import covers, create_matrix, reserve_cells
 
 from collections.abc import Callable, Sequence
 
@@ -41,11 +45,14 @@ class NonlinearProblem:
         bcs: Dirichlet conditions of this crack state (the enrichment's are added).
         petsc_options_prefix: PETSc prefix of the solver, its matrix and vectors.
         petsc_options: SNES/KSP/PC options, set under the prefix.
+        reserve_layers: layers of cells around the XFEM cells that the matrix keeps couplings
+            for, so that it serves later crack states in them (0: the XFEM cells only).
     """
 
     def __init__(self, F: CompiledForm, u: fem.Function, enrichment: Enrichment, *,
                  J: CompiledForm | None = None, bcs: Sequence[fem.DirichletBC] = (),
-                 petsc_options_prefix: str, petsc_options: dict | None = None):
+                 petsc_options_prefix: str, petsc_options: dict | None = None,
+                 reserve_layers: int = 2):
         if not petsc_options_prefix:
             raise ValueError("NonlinearProblem needs a non-empty petsc_options_prefix")
         if u.function_space is not F.space.function_space:
@@ -63,6 +70,7 @@ class NonlinearProblem:
         self.solver = PETSc.SNES().create(V.mesh.comm)
         self.solver.setOptionsPrefix(petsc_options_prefix)
         self._prefix = petsc_options_prefix
+        self.reserve_layers = reserve_layers
         self.A = None
         self.update(enrichment, bcs)
         self.solver.setFunction(self._residual, self.b)
@@ -77,7 +85,7 @@ class NonlinearProblem:
 
     def update(self, enrichment: Enrichment, bcs: Sequence[fem.DirichletBC] = (),
                crack_field_values: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
-        """Move to a new crack state: new Forms, BCs and matrix; the unknowns are kept.
+        """Move to a new crack state: new Forms and BCs, a new matrix if needed; u is kept.
 
         Args:
             enrichment: the new crack state (its histories must have been updated to it).
@@ -105,9 +113,14 @@ class NonlinearProblem:
             if freed.size:
                 self.u.x.array[freed] = crack_field_values(freed)
         self.u.x.scatter_forward()
+        # The matrix is made for the cells around the cracks too; while the cracks stay within
+        # them it serves unchanged, and a direct solver keeps its analysis of the pattern.
+        if self.A is not None and covers(self._full_cells, enrichment):
+            return
         if self.A is not None:
             self.A.destroy()
-        self.A = create_matrix(enrichment)
+        self._full_cells = reserve_cells(enrichment, self.reserve_layers)
+        self.A = create_matrix(enrichment, self._full_cells)
         self.A.setOptionsPrefix(f"{self._prefix}A_")
         self.solver.setJacobian(self._jacobian, self.A)
 
