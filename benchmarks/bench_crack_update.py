@@ -91,14 +91,16 @@ def timed_step(problem, dt: float) -> tuple[float, int]:
 
 
 def factorisation_times(problem) -> tuple[float, float]:
-    """(first, second) PC set-up of the current Jacobian: analysis + factorisation, then the
-    factorisation alone (the matrix marked changed, its pattern not)."""
+    """(first, second) preconditioner set-up on the Jacobian of the new crack state.
+
+    The first includes a MUMPS analysis if the matrix (its pattern) is new; the second, after
+    the Jacobian is assembled again (new values, the same pattern), is the factorisation alone.
+    """
     nonlinear = problem.problem
-    nonlinear.solver.computeJacobian(nonlinear.x, nonlinear.A)
     ksp = nonlinear.solver.getKSP()
     times = []
     for _ in range(2):
-        nonlinear.A.shift(0.0)  # a new state of the values: the factorisation is redone
+        nonlinear.solver.computeJacobian(nonlinear.x, nonlinear.A)
         ksp.setOperators(nonlinear.A)
         start = time.perf_counter()
         ksp.setUp()
