@@ -170,9 +170,9 @@ class CrackModel:
             dGamma: the crack measure.
 
         Returns:
-            ``(residual, quantities, updated_history)``: the crack terms on dΓ, the named
-            quantities (rank-0 forms on dΓ), and the UFL expression of κ after a converged
-            step, max(κ, u_n).
+            ``(residual, quantities, opening, updated_history)``: the crack terms on dΓ, the
+            named quantities (rank-0 forms on dΓ), the normal opening u_n on the crack and the
+            UFL expression of κ after a converged step, max(κ, u_n).
         """
         u, mu, mu_d = state.displacement, state.chemical_potential, state.crack_potential
         v, eta, eta_d = test.displacement, test.chemical_potential, test.crack_potential
@@ -214,4 +214,5 @@ class CrackModel:
             "leak_off": sum(out) * dGamma,
         }
         law = self.cohesive_law or CohesiveLaw()
-        return momentum + exchange + channel, quantities, law.updated_history(opening, kappa)
+        return (momentum + exchange + channel, quantities, opening,
+                law.updated_history(opening, kappa))

@@ -14,7 +14,7 @@ from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 from dolfinx_xfem.materials import Environment, Material, ParameterError
 from dolfinx_xfem.models import CrackModel, GelFields, SwellingModel
-from dolfinx_xfem.physics import crack_faces, hydrogel
+from dolfinx_xfem.physics import hydrogel
 
 import dataclasses
 import logging
@@ -242,7 +242,7 @@ class SwellingProblem:
         self.dGamma = xfem.crack_measure(
             mesh, metadata={"quadrature_degree": model.quadrature_degree})
         """The crack measure of the crack terms."""
-        crack_residual, crack_quantities, updated_history = model.terms(
+        crack_residual, crack_quantities, opening, updated_history = model.terms(
             state, previous, test, self.dt, mesh=mesh, material_fields=self.material_fields,
             largest_opening=self.opening_history.function,
             crack_osmotic_pressure=self.crack_osmotic_pressure, dGamma=self.dGamma)
@@ -259,12 +259,9 @@ class SwellingProblem:
             updated_history, self.space, where="crack", quadrature_degree=degree,
             histories=histories)
         x = ufl.SpatialCoordinate(mesh)
-        N = xfem.crack_normal(mesh)
-        F = hydrogel.plane_strain_deformation_gradient(xfem.avg(ufl.grad(state.displacement)))
         self._profile = xfem.QuadratureEvaluator(
-            ufl.as_vector([x[0], x[1], crack_faces.normal_opening(xfem.jump(state.displacement),
-                                                                  F, N),
-                           state.crack_potential("+"), self.opening_history.function("+")]),
+            ufl.as_vector([x[0], x[1], opening, state.crack_potential("+"),
+                           self.opening_history.function("+")]),
             self.space, where="crack", quadrature_degree=degree, histories=histories)
         self._piece_fluid_fraction = xfem.QuadratureEvaluator(
             self.bulk.fluid_fraction(state.displacement), self.space, where="pieces",
@@ -274,6 +271,10 @@ class SwellingProblem:
             compiled_F, self.w, self.enrichment, J=compiled_J, bcs=self.bcs,
             petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options)
         self.bcs = self.problem.bcs
+        self._create_quantity_forms()
+
+    def _create_quantity_forms(self) -> None:
+        """The named quantities' Forms on the current crack state (compiled once)."""
         self._quantity_forms = {name: xfem.create_form(c, self.enrichment)
                                 for name, c in self._compiled_quantities.items()}
 
@@ -407,8 +408,7 @@ class SwellingProblem:
         freed = on_crack[self.w_n.x.array[on_crack] == 0.0]
         self.w_n.x.array[freed] = self.w.x.array[freed]
         self.w_n.x.scatter_forward()
-        self._quantity_forms = {name: xfem.create_form(c, self.enrichment)
-                                for name, c in self._compiled_quantities.items()}
+        self._create_quantity_forms()
         for listener in self.crack_state_listeners:
             listener(self.enrichment)
 
