@@ -31,11 +31,13 @@ def test_xfem_plate_same_on_1_and_2_ranks():
 
 @pytest.mark.mpi
 @pytest.mark.parametrize("module", ["test_xfem_nonlinear.py", "test_xfem_forms.py",
-                                    "test_xfem_interface.py", "test_cohesive_strip.py"])
+                                    "test_xfem_interface.py", "test_cohesive_strip.py",
+                                    "test_xfem_averaging.py"])
 def test_xfem_test_modules_on_2_ranks(module):
     """The XFEM test modules on COMM_WORLD, under `mpiexec -n 2 python -m pytest <module>`."""
     result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", "2",
                              sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                             "-m", "not mpi",
                              str(HERE / module)],
                             capture_output=True, text=True, timeout=600, cwd=HERE)
     assert result.returncode == 0, result.stdout + result.stderr

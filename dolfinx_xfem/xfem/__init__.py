@@ -11,6 +11,7 @@ A typical set-up reads like dolfinx::
     a = xfem.create_form(compiled, enrichment)                           # per crack state
 """
 
+from dolfinx_xfem.xfem.averaging import NonlocalAverage
 from dolfinx_xfem.xfem.crack import Crack
 from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, snap_tips_to_edges
 from dolfinx_xfem.xfem.enrichment import Enrichment
@@ -28,6 +29,14 @@ from dolfinx_xfem.xfem.forms import (
     jump,
     parent_cell_size,
 )
+from dolfinx_xfem.xfem.growth import (
+    CrackEvent,
+    CrackGrowth,
+    GrowthCriterion,
+    GrowthResult,
+    boundary_candidates,
+    segment_distance,
+)
 from dolfinx_xfem.xfem.history import InterfaceHistory
 from dolfinx_xfem.xfem.matrices import create_matrix
 from dolfinx_xfem.xfem.output import (
@@ -42,17 +51,23 @@ from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_func
 __all__ = [
     "GEOMETRIC_TOLERANCE",
     "CompiledForm",
+    "CrackEvent",
+    "CrackGrowth",
     "Crack",
     "CrackSubdomains",
     "CutData",
     "EnrichedFunctionSpace",
     "Enrichment",
     "Form",
+    "GrowthCriterion",
+    "GrowthResult",
     "InterfaceHistory",
     "NonlinearProblem",
+    "NonlocalAverage",
     "QuadratureEvaluator",
     "SplitVTXWriter",
     "avg",
+    "boundary_candidates",
     "compile_form",
     "compute_cut",
     "crack_measure",
@@ -66,5 +81,6 @@ __all__ = [
     "jump",
     "parent_cell_size",
     "plot_crack_paths",
+    "segment_distance",
     "snap_tips_to_edges",
 ]
