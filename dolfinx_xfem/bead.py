@@ -12,6 +12,13 @@ from __future__ import annotations
 
 from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
+from dolfinx_xfem.bead_pictures import plot_crack_pattern, render_cracked_bead
+from dolfinx_xfem.fracture import (
+    CrackEventWriter,
+    CrackLengthWriter,
+    GelCrackGrowth,
+    GrowthOptions,
+)
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
 from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
 from dolfinx_xfem.models import CrackFluid, CrackModel
@@ -117,8 +124,8 @@ class BeadCracks:
     """δ_c, interpenetration over which the contact penalty sets in [mm]."""
     fluid_viscosity: float = 1.0e-9
     """μ_visc of the crack channel's cubic law [MPa·s]."""
-    osmotic_pressure: float = 0.0
-    """π_d of the crack fluid, p_d = μ_d + π_d [MPa]."""
+    osmotic_pressure: float | str = "faces"
+    """π_d in p_d = μ_d + π_d: "faces" (the pore fluid, ½(π⁺ + π⁻)) or a number [MPa]."""
     leak_off: float = 0.0
     """C_L of the faces [mm/(MPa·s)]; 0: continuity μ^± = μ_d."""
     continuity_penalty: float = 50.0
@@ -131,15 +138,23 @@ class BeadCracks:
     def __post_init__(self):
         check_fields(self, {"leak_off": {"low": 0.0, "low_open": False},
                             "quadrature_degree": {"low": 1, "low_open": False}})
-        CrackFluid(self.fluid_viscosity, self.osmotic_pressure, None, self.continuity_penalty)
+        if isinstance(self.osmotic_pressure, str) and self.osmotic_pressure != "faces":
+            raise ParameterError(f"cracks.osmotic_pressure must be \"faces\" or a number, got "
+                                 f"{self.osmotic_pressure!r}")
+        CrackFluid(self.fluid_viscosity, self._crack_fluid_osmotic_pressure, None,
+                   self.continuity_penalty)
         CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
                     self.contact_smoothing)
+
+    @property
+    def _crack_fluid_osmotic_pressure(self) -> float | None:
+        return None if self.osmotic_pressure == "faces" else float(self.osmotic_pressure)
 
     def crack_model(self, materials) -> CrackModel:
         """The crack model; a pre-softened κ lies 100 × G_c/τ_ult beyond every material's."""
         law = (CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
                            self.contact_smoothing) if self.cohesive else None)
-        fluid = CrackFluid(self.fluid_viscosity, self.osmotic_pressure,
+        fluid = CrackFluid(self.fluid_viscosity, self._crack_fluid_osmotic_pressure,
                            self.leak_off if self.leak_off > 0 else None,
                            self.continuity_penalty, self.held_at_bath)
         softened = 100 * max(m.fracture_toughness / m.ultimate_strength for m in materials)
@@ -163,9 +178,14 @@ class BeadStudy:
     discretisation: Discretisation = Discretisation()
     output: OutputOptions = OutputOptions()
     cracks: BeadCracks = BeadCracks()
+    growth: GrowthOptions = GrowthOptions()
 
     def __post_init__(self):
         g = self.geometry
+        unknown = sorted(set(self.growth.nucleation_materials) - set(BEAD_CELL_TAGS))
+        if unknown:
+            raise ParameterError(f"growth.nucleation_materials: no material {unknown} in the "
+                                 f"bead; it has {sorted(BEAD_CELL_TAGS)}")
         for crack in self.cracks.initial:
             if not crack.length < g.outer_radius - g.core_radius:
                 raise ParameterError(f"cracks.initial: length {crack.length} mm must be less "
@@ -178,7 +198,7 @@ class BeadStudy:
 
 _SECTIONS = {"geometry": BeadGeometry, "environment": Environment, "loading": Loading,
              "time": TimeStepping, "discretisation": Discretisation, "output": OutputOptions,
-             "cracks": BeadCracks}
+             "cracks": BeadCracks, "growth": GrowthOptions}
 
 
 def load_bead_study(path: str | pathlib.Path) -> BeadStudy:
@@ -234,13 +254,43 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD,
                "quadrature_degree": d.quadrature_degree, "petsc_options": petsc_options,
                "petsc_options_prefix": "bead_"}
     cracks = study.cracks
-    if cracks.initial:
+    if cracks.initial or study.growth.enabled:
         options["crack_model"] = cracks.crack_model(study.materials.values())
         options["cracks"] = [radial_crack(mesh, study.geometry, c, name=f"crack {i}")
                              for i, c in enumerate(cracks.initial)]
     problem = SwellingProblem(mesh, cell_tags, materials, study.environment,
                               facet_tags.find(BEAD_FACET_TAGS["outer"]), supports, **options)
     return problem, cell_tags, facet_tags
+
+
+def create_bead_growth(study: BeadStudy, problem, cell_tags, facet_tags) -> GelCrackGrowth:
+    """Growth and nucleation of the bead's cracks (``study.growth``).
+
+    Lengths come from the surface element size h: l_a = 3 h unless given, the spacing is
+    ``spacing_elements`` × h. Nucleation sites are the midpoints of the outer surface's facets
+    of the materials in ``growth.nucleation_materials``.
+    """
+    options, h = study.growth, study.geometry.surface_size
+    criterion = xfem.GrowthCriterion(
+        averaging_length=options.averaging_length or 3.0 * h, cutoff=options.cutoff,
+        kink_limit_degrees=options.kink_limit_degrees, vertex_margin=options.vertex_margin,
+        arrest_distance=options.arrest_distance, spacing=options.spacing_elements * h)
+    candidates = None
+    if options.nucleation and options.nucleation_materials:
+        mesh = problem.mesh
+        facets = facet_tags.find(BEAD_FACET_TAGS["outer"])
+        mesh.topology.create_connectivity(1, 2)
+        f_to_c = mesh.topology.connectivity(1, 2)
+        material = np.full(mesh.topology.index_map(2).size_local
+                           + mesh.topology.index_map(2).num_ghosts, -1)
+        material[cell_tags.indices] = cell_tags.values
+        allowed = [BEAD_CELL_TAGS[name] for name in options.nucleation_materials]
+        facets = np.array([f for f in facets if material[f_to_c.links(f)[0]] in allowed],
+                          dtype=np.int32)
+        candidates = xfem.boundary_candidates(mesh, facets)
+    return GelCrackGrowth(problem, criterion, candidates=candidates,
+                          max_rounds=options.max_rounds, watch_ratio=options.watch_ratio,
+                          capped_step=options.capped_step)
 
 
 def radial_crack(mesh, geometry: BeadGeometry, crack: BeadCrack,
@@ -352,6 +402,8 @@ class BeadResult:
     files: list[pathlib.Path]
     wall_time: float
     problem: SwellingProblem
+    growth: GelCrackGrowth | None = None
+    """The crack growth (its ``events``), if the study let cracks grow."""
 
 
 @dataclasses.dataclass(slots=True, frozen=True)
@@ -407,13 +459,20 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
         files += [out / "displacement.bp", out / "chemical_potential.bp", out / "stress.bp"]
     if vtx is not None:
         writers.append(vtx)
-    pictures = _PictureTaker(problem, observables, out, study.output.picture_times)
+    pictures = _PictureTaker(problem, observables, out, study.output.picture_times, study)
     if study.output.pictures:
         writers.append(pictures)
     if cracked:
         profiles = CrackProfileWriter(problem, out / "profiles.csv", study.output.picture_times)
-        writers.append(profiles)
-        files.append(profiles.path)
+        lengths = CrackLengthWriter(problem, out / "crack_lengths.csv")
+        writers += [profiles, lengths]
+        files += [profiles.path, lengths.path]
+    growth = None
+    if study.growth.enabled:
+        growth = create_bead_growth(study, problem, cell_tags, facet_tags)
+        events = CrackEventWriter(out / "events.csv", comm)
+        growth.event_listeners.append(events)
+        files.append(events.path)
     history(_InitialRecord())
     if vtx is not None:
         vtx.write(0.0)
@@ -421,7 +480,7 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
                        study.environment.bath_chemical_potential, study.loading.ramp_time)
     try:
         run_time_loop(problem, load, study.time, [*writers, *observers], progress=progress,
-                      stop_times=study.output.picture_times)
+                      stop_times=study.output.picture_times, crack_growth=growth)
     finally:
         history.close()
         if vtx is not None:
@@ -429,13 +488,20 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
     if study.output.pictures:
         pictures.take(history.rows[-1]["time"])
         files += pictures.files
+        if cracked:
+            g = study.geometry
+            pattern = plot_crack_pattern(
+                problem.cut.cracks, out / "crack_pattern.png", outer_radius=g.outer_radius,
+                radii=(g.core_radius, g.inner_radius), comm=comm,
+                title=f"cracks at t = {history.rows[-1]['time']:.3g} s")
+            files += [pattern] if pattern is not None else []
         with collective_errors(comm):
             if comm.rank == 0:
                 files.append(plot_bead_history(history.rows, out / "bead_history.png",
                                                cracked))
     wall = _time.perf_counter() - start
     logger.info("bead run finished in %.1f s; results in %s", wall, out)
-    return BeadResult(history.rows, files, wall, problem)
+    return BeadResult(history.rows, files, wall, problem, growth)
 
 
 class _SplitVTX:
@@ -509,11 +575,14 @@ class CrackProfileWriter:
 class _PictureTaker:
     """Renders the deformed bead coloured by μ and by hoop stress at the requested times.
 
-    With cracks the bead is drawn on the split mesh (cracks open, coloured by μ).
+    With cracks the bead is drawn on the split mesh (cracks open): coloured by μ, close-ups of
+    the initial cracks, and the whole bead coloured by the hoop effective stress with the
+    shell's strength marked (:func:`~dolfinx_xfem.bead_pictures.render_cracked_bead`).
     """
 
-    def __init__(self, problem, observables, directory, times):
+    def __init__(self, problem, observables, directory, times, study):
         self.problem, self.observables, self.directory = problem, observables, directory
+        self.study = study
         self.pending = sorted(times)
         self.files: list[pathlib.Path] = []
 
@@ -537,6 +606,14 @@ class _PictureTaker:
         with collective_errors(p.mesh.comm):
             if grid is not None:
                 self._render(grid, time)
+        if p.crack_model is not None:
+            tag = f"t{time:09.4f}".replace(".", "p")
+            picture = render_cracked_bead(
+                p, self.directory / f"bead_hoop_stress_{tag}.png", time=time,
+                stress_expression=self.observables.hoop_effective,
+                strength=self.study.materials["shell"].ultimate_strength,
+                outer_radius=self.study.geometry.outer_radius)
+            self.files += [picture] if picture is not None else []
 
     def _render(self, grid, time: float) -> None:
         from dolfinx_xfem.plotting import render_field
@@ -551,7 +628,7 @@ class _PictureTaker:
                 title=f"chemical potential, t = {time:.3g} s", unit="mu [MPa]", cmap="viridis",
                 clim=clim))
             # Each crack close up, around its mouth, undeformed scale (the opening is real).
-            for k, crack in enumerate(p.cracks):
+            for k, crack in enumerate(p.cracks[: len(self.study.cracks.initial)]):
                 mouth = crack.points[0] / np.linalg.norm(crack.points[0])
                 self.files.append(render_field(
                     grid, "chemical_potential", self.directory / f"crack{k}_mu_{tag}.png",

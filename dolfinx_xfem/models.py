@@ -33,6 +33,7 @@ from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.physics.crack_flow import channel_residual
 
 import dataclasses
+import math
 
 import ufl
 
@@ -109,8 +110,11 @@ class CrackFluid:
 
     fluid_viscosity: float = 1.0e-9
     """μ_visc of the cubic law [MPa·s]."""
-    osmotic_pressure: float = 0.0
-    """π_d, so that p_d = μ_d + π_d [MPa]; 0: bath fluid, no fixed charge **[choice]**."""
+    osmotic_pressure: float | None = None
+    """π_d, so that p_d = μ_d + π_d [MPa]. None (default **[choice]**): the faces' own,
+    ½(π(J⁺) + π(J⁻)) — a crack is born holding the gel's pore fluid, so the faces' skeleton
+    carries t_d = σ_e·n and a fresh segment opens when σ_e·n reaches τ_ult; a number: a fluid
+    of that osmotic pressure (0: bath fluid without fixed charge)."""
     leak_off: float | None = None
     """C_L [mm/(MPa·s)]: q^± = C_L (μ_d − μ^±); None: continuity μ^± = μ_d (default)."""
     continuity_penalty: float = 50.0
@@ -121,8 +125,10 @@ class CrackFluid:
 
     def __post_init__(self):
         check_fields(self, {"fluid_viscosity": {"low": 0.0},
-                            "osmotic_pressure": {},
                             "continuity_penalty": {"low": 0.0}})
+        if self.osmotic_pressure is not None and not math.isfinite(self.osmotic_pressure):
+            raise ValueError(f"CrackFluid.osmotic_pressure must be finite or None, got "
+                             f"{self.osmotic_pressure}")
         if self.leak_off is not None and not self.leak_off > 0:
             raise ValueError(f"CrackFluid.leak_off must be positive or None, got {self.leak_off}")
 
@@ -166,7 +172,8 @@ class CrackModel:
             material_fields: cell-wise material Functions (``permeability``,
                 ``ultimate_strength``, ``fracture_toughness``).
             largest_opening: κ, the history Function (read on the cracks).
-            crack_osmotic_pressure: π_d, a Constant.
+            crack_osmotic_pressure: π_d on the crack, a UFL expression (a Constant, or the
+                faces' mean osmotic pressure).
             dGamma: the crack measure.
 
         Returns:

@@ -236,16 +236,23 @@ class SwellingProblem:
             self.enrichment, model.quadrature_degree, name="largest_opening",
             initial=model.initial_largest_opening)
         """κ, the largest normal opening at the crack's Gauss points (eq. 14)."""
-        self.crack_osmotic_pressure = fem.Constant(
-            mesh, PETSc.ScalarType(model.fluid.osmotic_pressure))
-        """π_d [MPa], a Constant: set its ``value`` to change the crack fluid."""
+        if model.fluid.osmotic_pressure is None:
+            faces = self.bulk.osmotic_pressure(state.displacement)
+            self.crack_osmotic_pressure = None
+            pi_d = 0.5 * (faces("+") + faces("-"))
+        else:
+            self.crack_osmotic_pressure = fem.Constant(
+                mesh, PETSc.ScalarType(model.fluid.osmotic_pressure))
+            """π_d [MPa] of a crack fluid of given osmotic pressure, a Constant: set its
+            ``value`` to change it (None when the cracks hold the faces' pore fluid)."""
+            pi_d = self.crack_osmotic_pressure
         self.dGamma = xfem.crack_measure(
             mesh, metadata={"quadrature_degree": model.quadrature_degree})
         """The crack measure of the crack terms."""
         crack_residual, crack_quantities, opening, updated_history = model.terms(
             state, previous, test, self.dt, mesh=mesh, material_fields=self.material_fields,
             largest_opening=self.opening_history.function,
-            crack_osmotic_pressure=self.crack_osmotic_pressure, dGamma=self.dGamma)
+            crack_osmotic_pressure=pi_d, dGamma=self.dGamma)
         self.residual = residual + crack_residual
         self.jacobian = ufl.derivative(self.residual, self.w)
         histories = [self.opening_history]
@@ -553,8 +560,9 @@ class SwellingProblem:
         return self.quantity("crack_length")
 
     def mean_opening(self) -> float:
-        """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm]."""
-        return self.quantity("opening") / self.crack_length()
+        """∫ u_n dΓ₀ / ∫ dΓ₀ over all cracks [mm] (0 without cracks)."""
+        length = self.crack_length()
+        return self.quantity("opening") / length if length > 0 else 0.0
 
     def leak_off_rate(self) -> float:
         """∫_Γ₀ (q⁺ + q⁻) dΓ₀: the fluid flowing from the gel into the cracks [mm²/s]."""
@@ -602,16 +610,26 @@ class SwellingProblem:
             self.opening_history.values[:] = self.crack_model.initial_largest_opening
             self.opening_history.sync()
 
-    def solve_step(self, dt: float) -> StepResult:
+    def solve_step(self, dt: float, guess: str = "accepted") -> StepResult:
         """Attempt one backward-Euler step of size ``dt`` from the last accepted state.
 
         The boundary chemical potential must already hold its value at the new time. The state
         is left at the Newton result; call :meth:`accept` or :meth:`reject` next.
+
+        Args:
+            dt: the step.
+            guess: Newton's initial guess: "accepted", the last accepted state, or "current",
+                the state as it is (e.g. the solution of the same step before the cracks grew,
+                carried to the new cracks by :meth:`update_cracks`); the step itself is the
+                same.
         """
         if not dt > 0:
             raise ValueError(f"time step must be positive, got {dt}")
+        if guess not in ("accepted", "current"):
+            raise ValueError(f"guess must be 'accepted' or 'current', got {guess!r}")
         self.dt.value = dt
-        self.w.x.array[:] = self.w_n.x.array
+        if guess == "accepted":
+            self.w.x.array[:] = self.w_n.x.array
         self.problem.solve()
         reason = self.snes.getConvergedReason()
         iterations = self.snes.getIterationNumber()

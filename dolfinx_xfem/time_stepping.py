@@ -4,6 +4,9 @@ A step is accepted only if SNES converged and J > n_s0 everywhere (see
 :attr:`dolfinx_xfem.swelling.StepResult.accepted`); otherwise the state goes back to the last
 accepted one and the step is retried with Δt × ``cutback``.
 
+With crack growth (``crack_growth``), a converged step is checked for growth and nucleation
+before it is accepted; if the cracks change, it is solved again (docs/model.md, "Crack growth").
+
 Δt follows the local time error of backward Euler, estimated from the chemical potential:
 e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_pred the linear extrapolation of
 the two previous steps. A step with e > 2 × ``error_tolerance`` is retried smaller; otherwise
@@ -97,7 +100,8 @@ class StepRecord:
 
 def run_time_loop(problem, load: Callable[[float], float], stepping: TimeStepping,
                   observers: Sequence[Callable[[StepRecord], None]] = (),
-                  progress: bool = True, stop_times: Sequence[float] = ()) -> list[StepRecord]:
+                  progress: bool = True, stop_times: Sequence[float] = (),
+                  crack_growth=None) -> list[StepRecord]:
     """Advance ``problem`` (a :class:`~dolfinx_xfem.swelling.SwellingProblem`) in time.
 
     Args:
@@ -108,6 +112,11 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
         observers: called after every accepted step (output, history, plots).
         progress: show a progress bar (rank 0, interactive terminals only).
         stop_times: times the steps must land on (e.g. output times), besides ``hold_time``.
+        crack_growth: a :class:`~dolfinx_xfem.fracture.GelCrackGrowth`, or None: after every
+            converged step it checks growth and nucleation; when the cracks change, the same
+            step (from the last accepted state) is solved again, Newton starting from the
+            solution on the old cracks (at most ``max_rounds`` times), and Δt never exceeds
+            its ``step_cap``.
 
     Returns:
         The accepted steps.
@@ -122,7 +131,8 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     load_scale = abs(problem.initial_chemical_potential - bath)
     bar = _progress_bar(stepping.end_time, progress and comm.rank == 0)
     estimator = _TimeErrorEstimator(problem, load_scale)
-    t, dt, records, attempts = 0.0, stepping.initial_step, [], 0
+    t, dt, records, attempts, rounds = 0.0, stepping.initial_step, [], 0, 0
+    resolve = False
     try:
         while t < stepping.end_time * (1 - 1e-12):
             dt_try = min(dt, stepping.end_time - t)
@@ -131,7 +141,9 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     dt_try = landing - t
                     break
             problem.boundary_chemical_potential.value = load(t + dt_try)
-            result = problem.solve_step(dt_try)
+            result = (problem.solve_step(dt_try, guess="current") if resolve
+                      else problem.solve_step(dt_try))
+            resolve = False
             attempts += 1
             error = estimator.estimate(dt_try) if result.accepted else np.nan
             factor = _error_factor(error, stepping)
@@ -151,12 +163,25 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     raise RuntimeError(f"time step fell below min_step = {stepping.min_step} s at "
                                        f"t = {t} s ({why})")
                 continue
+            if crack_growth is not None:
+                if rounds < crack_growth.max_rounds and crack_growth.check(t + dt_try):
+                    # the same step on the new cracks, from the solution on the old ones
+                    rounds, resolve, dt = rounds + 1, True, dt_try
+                    estimator.forget_rate()  # the solution jumps with the cracks
+                    logger.info("t = %.6g s: the cracks changed; the step is solved again "
+                                "(round %d)", t + dt_try, rounds)
+                    continue
+                if rounds == crack_growth.max_rounds:
+                    logger.warning("t = %.6g s: %d rounds of growth in one step; the step is "
+                                   "accepted, growth is checked again after the next one",
+                                   t + dt_try, rounds)
             problem.accept()
-            estimator.accept(dt_try, kink=abs(t + dt_try - hold_time) < 1e-12 * (1 + t))
+            estimator.accept(dt_try, kink=rounds > 0 or abs(t + dt_try - hold_time)
+                             < 1e-12 * (1 + t))
             t += dt_try
             record = StepRecord(len(records), t, dt_try, result.iterations, result.reason,
                                 attempts)
-            attempts = 0
+            attempts = rounds = 0
             records.append(record)
             final = result.residual_history[-1] if len(result.residual_history) else np.nan
             logger.info("step %d: t = %.6g s, dt = %.3g s, %d Newton its, |F| = %.2e, %s",
@@ -168,6 +193,8 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             if result.iterations > stepping.easy_iterations:
                 dt = min(dt, dt_try)
             dt = min(dt, stepping.max_step)
+            if crack_growth is not None:
+                dt = min(dt, crack_growth.step_cap)
             if t >= hold_time and stepping.equilibrium_tolerance > 0:
                 distance = problem.max_chemical_potential_distance(bath)
                 if distance <= stepping.equilibrium_tolerance * load_scale:
@@ -192,7 +219,8 @@ class _TimeErrorEstimator:
     """Local error of backward Euler from the predictor–corrector difference in μ.
 
     No estimate is available for the first step, nor for the first step after a kink in the
-    load (the end of the ramp), where the solution's rate jumps.
+    load (the end of the ramp) or a change of the cracks, where the solution's rate jumps: a
+    step in which the cracks changed is not estimated, nor is the step after it.
     """
 
     def __init__(self, problem, scale: float):
@@ -210,6 +238,10 @@ class _TimeErrorEstimator:
         local = float(np.max(np.abs(new - predicted))) if new.size else 0.0
         difference = self.problem.mesh.comm.allreduce(local, op=MPI.MAX)
         return dt / (dt + self.dt_prev) * difference / self.scale
+
+    def forget_rate(self) -> None:
+        """No estimate until two steps after this (the solution jumped)."""
+        self.rate = None
 
     def accept(self, dt: float, kink: bool) -> None:
         new = self.problem.chemical_potential_values()

@@ -34,7 +34,9 @@ def square_gel():
     crack = xfem.Crack([[0.45, 1.1], TIP], name="edge")  # its mouth in the bath
     problem = dx.SwellingProblem(
         mesh, cell_tags, {1: dx.Material()}, dx.Environment(), bath, supports,
-        crack_model=dx.CrackModel(CohesiveLaw(), initial_largest_opening=SOFTENED),
+        # bath fluid in the crack (π_d = 0): the test is about the update, not the inflation
+        crack_model=dx.CrackModel(CohesiveLaw(), dx.CrackFluid(osmotic_pressure=0.0),
+                                  initial_largest_opening=SOFTENED),
         cracks=[crack])
     return problem
 

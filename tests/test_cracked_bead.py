@@ -63,7 +63,8 @@ CRACK = BeadCrack(SLIT.angle_degrees, SLIT.length)  # the XFEM crack where the s
 
 def solve_xfem(study, steps):
     study = dataclasses.replace(study, cracks=BeadCracks(initial=[CRACK], cohesive=False,
-                                                         held_at_bath=True))
+                                                         held_at_bath=True,
+                                                         osmotic_pressure=0.0))
     problem, _, _ = create_bead_problem(study, MPI.COMM_SELF)
     problem.boundary_chemical_potential.value = study.environment.bath_chemical_potential
     for dt in steps:

@@ -45,7 +45,8 @@ def cracked_column(ny: int, leak_off: float | None = None) -> dx.SwellingProblem
     return dx.SwellingProblem(
         mesh, cell_tags, {1: MATERIAL}, ENVIRONMENT, np.zeros(0, dtype=np.int32),
         [dx.DisplacementConstraint(0, 1, sides), dx.DisplacementConstraint(1, 1, ends)],
-        crack_model=CrackModel(fluid=CrackFluid(held_at_bath=True, leak_off=leak_off)),
+        crack_model=CrackModel(fluid=CrackFluid(osmotic_pressure=0.0, held_at_bath=True,
+                                                leak_off=leak_off)),  # π_d set below
         cracks=[crack])
 
 
