@@ -19,6 +19,7 @@ The traction a new segment would carry is that of the faces' skeleton, t* = nÂ·Ï
 from __future__ import annotations
 
 from dolfinx_xfem import xfem
+from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.materials import check_fields
 from dolfinx_xfem.xfem.parallel import collective_errors
 
@@ -30,7 +31,9 @@ import pathlib
 
 import numpy as np
 import ufl
-from mpi4py import MPI
+
+dolfinx = import_dolfinx()
+from mpi4py import MPI  # noqa: E402
 
 __all__ = ["CrackEventWriter", "CrackLengthWriter", "GelCrackGrowth", "GrowthOptions",
            "crack_lengths"]
@@ -122,11 +125,14 @@ class GelCrackGrowth:
     def check(self, time: float) -> bool:
         """Check the current (converged, not yet accepted) state; move to new cracks if due.
 
+        Timed as ``~Gel: growth check`` (the cracks' update as ``~Gel: update cracks``).
+
         Returns:
             True if a crack grew or nucleated (the step must be solved again).
         """
         problem = self.problem
-        result = self.growth.check(problem.cut.cracks, problem.enrichment)
+        with dolfinx.common.Timer("~Gel: growth check"):
+            result = self.growth.check(problem.cut.cracks, problem.enrichment)
         self.max_ratio = result.max_ratio
         if result.max_ratio > self.watch_ratio and self.step_cap > self.capped_step:
             logger.info("t = %.6g s: t*/tau_ult = %.3g > %g: dt capped at %g s", time,
