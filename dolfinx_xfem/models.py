@@ -14,7 +14,8 @@ in the mass rows like the bulk's:
     R_\Gamma = \int_{\Gamma_0} [[v]]\cdot P N
         + \Delta t \sum_\pm \eta^\pm q_{out}^\pm
         + \eta_d (w - w_n) + \Delta t \frac{k_d}{\lambda_t} \partial_{s_0}\mu_d
-          \partial_{s_0}\eta_d - \Delta t\, \eta_d \sum_\pm q_{out}^\pm \, d\Gamma_0,
+          \partial_{s_0}\eta_d - \Delta t\, \eta_d \sum_\pm q_{out}^\pm
+        + \Delta t\, c\, h^2\, \partial_N \mu_d\, \partial_N \eta_d \, d\Gamma_0,
     \qquad q_{out}^\pm = \lambda_t c (\mu^\pm - \mu_d),
 
 with the traction of eq. 9 (crack fluid pressure p_d = μ_d + π_d and the cohesive law of the
@@ -22,6 +23,15 @@ cell's material), the channel's cubic law (eqs. 10, 11) with the fluid stored in
 and the exchange with the faces: continuity μ^± = μ_d by a penalty c = α k/h (default) or a
 finite leak-off coefficient C_L. The fluid that leaves a face enters the channel, so the fluid
 in the gel and the cracks changes only by what crosses the boundary.
+
+μ_d is a P1 field of the cells that hold the crack, but only its trace on Γ₀ enters the laws:
+a strip of n cut cells has n + 2 nodes and the crack n + 1 crossings of their edges, so one
+nodal mode (more where the crack runs through vertices or along an edge) vanishes on the crack
+and no equation controls it. A crack with a mouth has it held there; an interior crack would
+leave the Jacobian singular. The last term, the normal-gradient stabilisation of trace finite
+elements (Burman, Hansbo, Larson & Massing 2018), controls it: it vanishes for every μ_d that
+is linear along the crack and constant across it, and for η_d = 1 (so the fluid balance is
+kept), and it scales like the exchange term (h the parent cell's size) **[choice]**.
 """
 
 from __future__ import annotations
@@ -197,10 +207,10 @@ class CrackModel:
         traction = crack_faces.face_traction(F, N, jump_u, mu_d + crack_osmotic_pressure,
                                              self.cohesive_law, kappa, strength, toughness)
         stretch = crack_faces.crack_stretch(F, N)
+        h = xfem.parent_cell_size(mesh)("+")  # DG0, the same on both faces
         if fluid.leak_off is None:
-            # the parent cell's permeability and size (DG0, the same on both faces)
-            coefficient = (fluid.continuity_penalty * material_fields["permeability"]("+")
-                           / xfem.parent_cell_size(mesh)("+"))
+            # the parent cell's permeability and size
+            coefficient = fluid.continuity_penalty * material_fields["permeability"]("+") / h
         else:
             coefficient = fluid.leak_off
         out = [-crack_faces.exchange_flux(mu(side), mu_d, coefficient, stretch)
@@ -213,6 +223,9 @@ class CrackModel:
             stored, crack_faces.stored_fluid(xfem.jump(previous.displacement), F_n, N),
             opening, mu_d, eta_d, N, dt, fluid.fluid_viscosity, dGamma, stretch=stretch,
             leak_off=-sum(out))
+        # μ_d's nodal modes that vanish on the crack (module docstring)
+        stabilisation = (dt * coefficient * h**2 * ufl.dot(ufl.grad(mu_d), N)
+                         * ufl.dot(ufl.grad(eta_d), N) * dGamma)
         quantities = {
             "crack_fluid_volume": stored * dGamma,
             "opening_area": ufl.dot(jump_u, N) * dGamma,
@@ -221,5 +234,5 @@ class CrackModel:
             "leak_off": sum(out) * dGamma,
         }
         law = self.cohesive_law or CohesiveLaw()
-        return (momentum + exchange + channel, quantities, opening,
+        return (momentum + exchange + channel + stabilisation, quantities, opening,
                 law.updated_history(opening, kappa))

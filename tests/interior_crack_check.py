@@ -1,0 +1,76 @@
+"""An interior crack (both ends tips, no mouth) in a gel square: a few swelling steps.
+
+The square is in the bath on all its sides, held at (1, 0) and on a y-roller at (0, 0). Each
+crack lies inside, so no μ_d dof is held: without the normal-gradient stabilisation of μ_d
+(:mod:`dolfinx_xfem.models`) one nodal mode of μ_d vanishes on the crack and the Jacobian's μ_d
+block is singular (smallest/largest singular value ~1e-17), Newton gives NaN. Prints that ratio,
+then per step the Newton iterations, min J − n_s0 and the mean opening.
+
+Run: ``PYTHONPATH=. python tests/interior_crack_check.py``.
+"""
+
+import dolfinx_xfem as dx
+from dolfinx_xfem import xfem
+from dolfinx_xfem.physics.cohesive import CohesiveLaw
+
+import numpy as np
+from petsc4py import PETSc
+
+dolfinx = dx.import_dolfinx()
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
+from mpi4py import MPI  # noqa: E402
+
+CRACKS = {
+    "generic, fresh": ([[0.47, 0.8], [0.53, 0.3]], 0.0),
+    "generic, pre-softened": ([[0.47, 0.8], [0.53, 0.3]], 1.0),
+    "through vertices, fresh": ([[0.3, 0.7], [0.7, 0.3]], 0.0),
+    "along edges, pre-softened": ([[0.3, 0.3], [0.7, 0.7]], 1.0),
+}
+
+
+def gel_square(points, initial_largest_opening):
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, 16, 16)
+    cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
+    tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
+    mesh.topology.create_connectivity(1, 2)
+    supports = (dx.locate_point_constraints(mesh, (1.0, 0.0), (0, 1))
+                + dx.locate_point_constraints(mesh, (0.0, 0.0), (1,)))
+    return dx.SwellingProblem(
+        mesh, tags, {1: dx.Material(shear_modulus=1.0)}, dx.Environment(),
+        dolfinx.mesh.exterior_facet_indices(mesh.topology), supports,
+        crack_model=dx.CrackModel(CohesiveLaw(contact_stiffness=1e4),
+                                  initial_largest_opening=initial_largest_opening),
+        cracks=[xfem.Crack(points)])
+
+
+def crack_potential_conditioning(problem) -> float:
+    """Smallest over largest singular value of the Jacobian's block of the free μ_d dofs."""
+    p = problem.problem
+    fem_petsc.assign(problem.w, p.x)
+    p._jacobian(p.solver, p.x, p.A, p.A)
+    _, crack_dofs = problem.space.collapsed(2)
+    held = np.concatenate([bc.dof_indices()[0] for bc in p.bcs])
+    free = np.setdiff1d(crack_dofs, held).astype(np.int32)
+    is_free = PETSc.IS().createGeneral(free)
+    block = p.A.createSubMatrix(is_free, is_free).convert("dense").getDenseArray()
+    s = np.linalg.svd(block, compute_uv=False)
+    return float(s[-1] / s[0])
+
+
+if __name__ == "__main__":
+    for name, (points, kappa) in CRACKS.items():
+        problem = gel_square(points, kappa)
+        mu0 = problem.initial_chemical_potential
+        problem.dt.value = 0.1
+        print(f"{name}: crack {problem.cut.cracks[0].points.round(4).tolist()}, μ_d block "
+              f"σ_min/σ_max = {crack_potential_conditioning(problem):.2e}")
+        for step in range(4):
+            problem.boundary_chemical_potential.value = mu0 + 0.02 * (step + 1)
+            result = problem.solve_step(0.1)
+            print(f"  step {step}: {result.reason}, {result.iterations} Newton its, "
+                  f"min J - n_s0 = {result.min_fluid_fraction:.4f}, "
+                  f"mean opening = {problem.mean_opening():.3e} mm" if result.converged
+                  else f"  step {step}: {result.reason} after {result.iterations} its")
+            if not result.accepted:
+                break
+            problem.accept()
