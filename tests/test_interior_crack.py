@@ -3,10 +3,10 @@
 The square is in the bath on all its sides, held at (1, 0) and on a y-roller at (0, 0). Each
 crack lies inside, so no μ_d dof is held: without the normal-gradient stabilisation of μ_d
 (:mod:`dolfinx_xfem.models`) one nodal mode of μ_d vanishes on the crack and the Jacobian's μ_d
-block is singular (smallest/largest singular value ~1e-17), Newton gives NaN. Prints that ratio,
-then per step the Newton iterations, min J − n_s0 and the mean opening.
+block is singular (smallest/largest singular value ~1e-17), Newton gives NaN. Here the ratio
+must exceed 1e-6 and four swelling steps must be accepted.
 
-Run: ``PYTHONPATH=. python tests/interior_crack_check.py``.
+Serial (the conditioning is measured on one rank's dense block).
 """
 
 import dolfinx_xfem as dx
@@ -14,6 +14,7 @@ from dolfinx_xfem import xfem
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import numpy as np
+import pytest
 from petsc4py import PETSc
 
 dolfinx = dx.import_dolfinx()
@@ -29,7 +30,7 @@ CRACKS = {
 
 
 def gel_square(points, initial_largest_opening):
-    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, 16, 16)
+    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 16, 16)
     cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
     tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
     mesh.topology.create_connectivity(1, 2)
@@ -57,20 +58,21 @@ def crack_potential_conditioning(problem) -> float:
     return float(s[-1] / s[0])
 
 
-if __name__ == "__main__":
-    for name, (points, kappa) in CRACKS.items():
-        problem = gel_square(points, kappa)
-        mu0 = problem.initial_chemical_potential
-        problem.dt.value = 0.1
-        print(f"{name}: crack {problem.cut.cracks[0].points.round(4).tolist()}, μ_d block "
-              f"σ_min/σ_max = {crack_potential_conditioning(problem):.2e}")
-        for step in range(4):
-            problem.boundary_chemical_potential.value = mu0 + 0.02 * (step + 1)
-            result = problem.solve_step(0.1)
-            print(f"  step {step}: {result.reason}, {result.iterations} Newton its, "
-                  f"min J - n_s0 = {result.min_fluid_fraction:.4f}, "
-                  f"mean opening = {problem.mean_opening():.3e} mm" if result.converged
-                  else f"  step {step}: {result.reason} after {result.iterations} its")
-            if not result.accepted:
-                break
-            problem.accept()
+@pytest.mark.parametrize("name", list(CRACKS))
+def test_interior_crack_swells_without_a_singular_crack_potential(name):
+    points, kappa = CRACKS[name]
+    problem = gel_square(points, kappa)
+    mu0 = problem.initial_chemical_potential
+    problem.dt.value = 0.1
+    conditioning = crack_potential_conditioning(problem)
+    print(f"\n{name}: crack {problem.cut.cracks[0].points.round(4).tolist()}, μ_d block "
+          f"σ_min/σ_max = {conditioning:.2e}")
+    assert conditioning > 1e-6  # ~1e-17 and below without the stabilisation
+    for step in range(4):
+        problem.boundary_chemical_potential.value = mu0 + 0.02 * (step + 1)
+        result = problem.solve_step(0.1)
+        print(f"  step {step}: {result.reason}, {result.iterations} Newton its, min J - n_s0 = "
+              f"{result.min_fluid_fraction:.4f}")
+        assert result.accepted, result.reason
+        problem.accept()
+    assert np.isfinite(problem.mean_opening())
