@@ -43,8 +43,8 @@ from mpi4py import MPI  # noqa: E402
 
 __all__ = ["BeadCrack", "BeadCracks", "BeadObservables", "BeadResult", "BeadStudy",
            "Discretisation", "Loading", "OutputOptions", "bead_study_to_toml",
-           "CrackProfileWriter", "create_bead_problem", "load_bead_study", "radial_crack",
-           "run_bead_study"]
+           "CrackProfileWriter", "create_bead_growth", "create_bead_problem", "load_bead_study",
+           "radial_crack", "run_bead_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -612,7 +612,8 @@ class _PictureTaker:
                 p, self.directory / f"bead_hoop_stress_{tag}.png", time=time,
                 stress_expression=self.observables.hoop_effective,
                 strength=self.study.materials["shell"].ultimate_strength,
-                outer_radius=self.study.geometry.outer_radius)
+                outer_radius=self.study.geometry.outer_radius,
+                clim=(0.0, 1.5 * self.study.materials["shell"].ultimate_strength))
             self.files += [picture] if picture is not None else []
 
     def _render(self, grid, time: float) -> None:

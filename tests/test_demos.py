@@ -44,3 +44,23 @@ def test_cracked_bead_demo(tmp_path, ranks):
     for name in ("crack_profiles.png", "bead_history.png", "crack0_mu_t0002p0000.png",
                  "bead_chemical_potential_t0002p0000.png"):
         assert (out / name).stat().st_size > 10_000
+
+
+def test_growing_bead_demo(tmp_path):
+    """The baseline with growth, coarse and up to the first propagation (t = 3.33 s there)."""
+    command = [sys.executable, str(DEMOS / "demo_growing_bead.py"), "--quick", "--end-time",
+               "3.4"]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "results" / "growing_bead"
+    with open(out / "events.csv") as f:
+        events = list(csv.DictReader(f))
+    assert [e["kind"] for e in events][:1] == ["propagate"] and events[0]["crack"] == "crack 0"
+    with open(out / "crack_lengths.csv") as f:
+        lengths = [float(r["length"]) for r in csv.DictReader(f) if r["crack"] == "crack 0"]
+    assert lengths[-1] > lengths[0] + 0.005  # mm: one element of 0.02 mm (radially ~0.008)
+    assert "propagate" in result.stdout
+    for name in ("crack_lengths.png", "crack_pattern.png", "bead_hoop_stress_t0003p0000.png",
+                 "bead_history.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert (out / "cracked_bead.bp").exists() and (out / "cracked_bead_1.bp").exists()
