@@ -399,6 +399,9 @@ class SwellingProblem:
             self._update_cracks(cracks, new_largest_opening)
 
     def _update_cracks(self, cracks, new_largest_opening) -> None:
+        old_crack_dofs = self._crack_potential_dofs()
+        self._old_crack_potential = (self._dof_coordinates(old_crack_dofs),
+                                     self.w.x.array[old_crack_dofs].copy())
         self.cracks = list(cracks)
         self.cut = xfem.compute_cut(self.mesh, self.cracks)
         self.enrichment = xfem.Enrichment(self.space, self.cut)
@@ -406,7 +409,7 @@ class SwellingProblem:
                                         else float(new_largest_opening))
         self.opening_history.update(self.enrichment)
         self.problem.update(self.enrichment, self._crack_state_bcs(),
-                            crack_field_values=self._faces_mean_chemical_potential)
+                            crack_field_values=self._new_crack_potential)
         self.bcs = self.problem.bcs
         # The last accepted state moves with the current one.
         for bc in self.enrichment.bcs:
@@ -418,6 +421,32 @@ class SwellingProblem:
         self._create_quantity_forms()
         for listener in self.crack_state_listeners:
             listener(self.enrichment)
+
+    def _dof_coordinates(self, dofs: np.ndarray) -> np.ndarray:
+        """Coordinates of μ_d dofs (mixed-space numbering)."""
+        V_d, crack_map = self.space.collapsed(CRACK_POTENTIAL)
+        position = np.full(len(self.w.x.array), -1, dtype=np.int64)
+        position[crack_map] = np.arange(len(crack_map))
+        return V_d.tabulate_dof_coordinates()[position[dofs], :2]
+
+    def _new_crack_potential(self, dofs: np.ndarray) -> np.ndarray:
+        """μ_d where a crack reaches new nodes: that of the crack's nearest old node.
+
+        μ_d has no memory (no time derivative of its own), so this is only Newton's starting
+        point: continuing the channel's μ_d keeps its gradient small where the new segment
+        opens (the cubic law's conductivity makes a jump there a large flux). Nodes of a new
+        crack, farther than two cells from the old ones, start at the faces' mean μ.
+        """
+        values = self._faces_mean_chemical_potential(dofs)
+        old_x, old_values = self._old_crack_potential
+        if len(old_x) and len(dofs):
+            x = self._dof_coordinates(dofs)
+            distance = np.linalg.norm(x[:, None] - old_x[None], axis=2)
+            nearest = np.argmin(distance, axis=1)
+            h = float(np.max(self.cut.cell_size)) if len(self.cut.cell_size) else 0.0
+            near = distance[np.arange(len(dofs)), nearest] <= 2 * h
+            values[near] = old_values[nearest[near]]
+        return values
 
     def _faces_mean_chemical_potential(self, dofs: np.ndarray) -> np.ndarray:
         """⟨μ⟩ = μ̂ + (½ − H(x_i)) μ̃ at the nodes of the given μ_d dofs (the same P1 nodes)."""
