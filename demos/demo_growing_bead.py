@@ -60,7 +60,9 @@ if args.quick:
     study = dataclasses.replace(
         study, geometry=BeadGeometry(surface_size=0.02, interior_size=0.08),
         growth=dataclasses.replace(study.growth, averaging_length=0.03))
-end_time = args.end_time or study.time.end_time
+# At 0.02 mm the initial crack starts its run through the middle layer at 4.2 s, where Newton
+# fails (an open problem, see the README); the quick run stops before it.
+end_time = args.end_time or (4.1 if args.quick else study.time.end_time)
 study = dataclasses.replace(
     study, time=dataclasses.replace(study.time, end_time=end_time),
     output=dataclasses.replace(study.output, directory=args.output, picture_times=[

@@ -122,6 +122,8 @@ class BeadCracks:
     """κ₀, opening at which a fresh crack transmits τ_ult [mm]."""
     contact_smoothing: float = 1.0e-6
     """δ_c, interpenetration over which the contact penalty sets in [mm]."""
+    viscosity: float = 0.0
+    """η of the faces' viscous regularisation η d[[u]]/dt [MPa·s/mm]; 0: none."""
     fluid_viscosity: float = 1.0e-9
     """μ_visc of the crack channel's cubic law [MPa·s]."""
     osmotic_pressure: float | str = "faces"
@@ -144,7 +146,7 @@ class BeadCracks:
         CrackFluid(self.fluid_viscosity, self._crack_fluid_osmotic_pressure, None,
                    self.continuity_penalty)
         CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
-                    self.contact_smoothing)
+                    self.contact_smoothing, self.viscosity)
 
     @property
     def _crack_fluid_osmotic_pressure(self) -> float | None:
@@ -153,7 +155,7 @@ class BeadCracks:
     def crack_model(self, materials) -> CrackModel:
         """The crack model; a pre-softened κ lies 100 × G_c/τ_ult beyond every material's."""
         law = (CohesiveLaw(self.shear_stiffness, self.contact_stiffness, self.initial_opening,
-                           self.contact_smoothing) if self.cohesive else None)
+                           self.contact_smoothing, self.viscosity) if self.cohesive else None)
         fluid = CrackFluid(self.fluid_viscosity, self._crack_fluid_osmotic_pressure,
                            self.leak_off if self.leak_off > 0 else None,
                            self.continuity_penalty, self.held_at_bath)
@@ -253,6 +255,11 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD,
                "chemical_potential_degree": d.chemical_potential_degree,
                "quadrature_degree": d.quadrature_degree, "petsc_options": petsc_options,
                "petsc_options_prefix": "bead_"}
+    if study.growth.enabled:
+        # Re-solves after growth start far from their solution: a backtracking line search
+        # keeps Newton from overshooting in the crack channel's rows (measured on the baseline:
+        # with full steps the initial crack's run through the middle layer fails earlier).
+        options["petsc_options"] = {"snes_linesearch_type": "bt", **(petsc_options or {})}
     cracks = study.cracks
     if cracks.initial or study.growth.enabled:
         options["crack_model"] = cracks.crack_model(study.materials.values())

@@ -206,6 +206,9 @@ class CrackModel:
         toughness = material_fields["fracture_toughness"]("+")
         traction = crack_faces.face_traction(F, N, jump_u, mu_d + crack_osmotic_pressure,
                                              self.cohesive_law, kappa, strength, toughness)
+        if self.cohesive_law is not None and self.cohesive_law.viscosity > 0:
+            traction += self.cohesive_law.viscous_traction(
+                jump_u, xfem.jump(previous.displacement), dt)
         stretch = crack_faces.crack_stretch(F, N)
         h = xfem.parent_cell_size(mesh)("+")  # DG0, the same on both faces
         if fluid.leak_off is None:

@@ -92,3 +92,15 @@ def test_bad_parameters():
         CohesiveLaw(initial_opening=1.0).check(TAU, G_C)
     with pytest.raises(ValueError, match=r"ultimate_strength > 0"):
         LAW.check(0.0, G_C)
+
+
+def test_viscous_regularisation_resists_the_rate_only():
+    from dolfinx_xfem.materials import ParameterError
+
+    law = CohesiveLaw(viscosity=0.2)
+    jump, previous = ufl.as_vector([0.3, -0.1]), ufl.as_vector([0.1, 0.1])
+    value = law.viscous_traction(jump, previous, 0.5)
+    np.testing.assert_allclose([float(value[i]) for i in range(2)], [0.08, -0.08], rtol=1e-15)
+    assert float(law.viscous_traction(jump, jump, 0.5)[0]) == 0.0
+    with pytest.raises(ParameterError, match="viscosity"):
+        CohesiveLaw(viscosity=-1.0)

@@ -16,7 +16,8 @@ first ``contact_smoothing`` δ_c of interpenetration, t_n = −k_c u_n²/(2δ_c)
 and k_c (u_n + δ_c/2) beyond: the traction is continuous at contact, and so is its slope where
 no cohesion is left, which keeps Newton from cycling between open and closed points of such a
 crack (a fresh crack's slope still jumps there, from 0 to τ_ult/κ₀). Shear is resisted by
-t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**.
+t_s = d_s exp(−(κ* − κ₀) τ_ult / G_c') u_s (Wells & Sluys) **[choice]**. An optional viscous
+term η d[[u]]/dt regularises unstable growth (:meth:`CohesiveLaw.viscous_traction`).
 
 The strength τ_ult and the toughness G_c are the material's
 (:class:`~dolfinx_xfem.materials.Material`): every method takes them as arguments, floats or
@@ -48,12 +49,15 @@ class CohesiveLaw:
     """κ₀, opening at which a fresh crack transmits τ_ult [mm]; ≪ G_c/τ_ult."""
     contact_smoothing: float = 1.0e-6
     """δ_c, interpenetration over which the contact penalty sets in [mm]."""
+    viscosity: float = 0.0
+    """η of a viscous regularisation t_v = η d[[u]]/dt [MPa·s/mm]; 0: none."""
 
     def __post_init__(self):
         check_fields(self, {"shear_stiffness": {"low": 0.0, "low_open": False},
                             "contact_stiffness": {"low": 0.0},
                             "initial_opening": {"low": 0.0},
-                            "contact_smoothing": {"low": 0.0}})
+                            "contact_smoothing": {"low": 0.0},
+                            "viscosity": {"low": 0.0, "low_open": False}})
 
     def check(self, strength: float, toughness: float, where: str = "material") -> None:
         """Raise ParameterError unless κ₀ is far below G_c/τ_ult for this strength."""
@@ -99,6 +103,16 @@ class CohesiveLaw:
         opening, slip = ufl.dot(jump, normal), ufl.dot(jump, tangent)
         return (self.normal_traction(opening, kappa, strength, toughness) * normal
                 + self.shear_traction(slip, opening, kappa, strength, toughness) * tangent)
+
+    def viscous_traction(self, jump, previous_jump, dt):
+        """t_v = η ([[u]] − [[u]]_n)/Δt, backward Euler of η d[[u]]/dt [MPa].
+
+        A regularisation **[choice]** (Gao & Bower 2004; the viscosity of Abaqus' cohesive
+        elements): where a crack runs unstably no quasi-static equilibrium lies near the last
+        one, and the faces' rate resists the jump so that a smaller Δt makes the step easier.
+        At the gel's swelling rates (openings of µm/s) it carries η × 1e-3 MPa, nothing.
+        """
+        return self.viscosity / dt * (jump - previous_jump)
 
     def updated_history(self, opening, kappa):
         """The history after a converged step: max(κ, u_n)."""
