@@ -55,8 +55,13 @@ def single(size: float, end_time: float) -> dict:
     except RuntimeError as exc:
         error = str(exc)
     wall = time.perf_counter() - start
-    timings = {name: dolfinx.common.timing(name)[1] for name in
-               ("~Gel: growth check", "~Gel: update cracks")}
+    timings = {}
+    for name in ("~Gel: growth check", "~Gel: update cracks"):
+        try:
+            spent = dolfinx.common.timing(name)[1]
+        except RuntimeError:  # never timed: no check or no change of the cracks
+            spent = 0.0
+        timings[name] = getattr(spent, "total_seconds", lambda s=spent: s)()
     with open(pathlib.Path(out) / "history.csv") as f:
         rows = list(csv.DictReader(f))
     reached = float(rows[-1]["time"])
