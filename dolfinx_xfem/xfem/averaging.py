@@ -86,14 +86,10 @@ class NonlocalAverage:
         weights = [self._cell_det[cells, None] * self._weights[None, :]]
         if enrichment is not None:  # collective: on every rank, with XFEM cells or not
             piece_values = self._pieces.evaluate(enrichment)  # (cells, pieces, points, size)
-            det = np.zeros(piece_values.shape[:2])
-            for k, pieces in enumerate(enrichment.pieces):
-                for p, (tri, _) in enumerate(pieces):
-                    e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
-                    det[k, p] = abs(e1[0] * e2[1] - e1[1] * e2[0])
-            real = det > 0
+            piece_weights = self._pieces.point_weights(enrichment)  # (cells, pieces, points)
+            real = np.isfinite(piece_weights[:, :, 0])  # the cells' own pieces
             values.append(piece_values[real])
-            weights.append(det[real][:, None] * self._weights[None, :])
+            weights.append(piece_weights[real])
         values = np.concatenate([v.reshape(-1, size) for v in values])
         weights = np.concatenate([w.ravel() for w in weights])
         return values[:, :2], weights, values[:, 2:]

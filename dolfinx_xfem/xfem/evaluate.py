@@ -142,23 +142,34 @@ class QuadratureEvaluator:
         b = fem.assemble_vector(form)
         n, components = len(self.weights), math.prod(self.value_shape)
         size = self.num_pieces * n * components
+        cells = enrichment.interface_cells if self.where == "crack" else enrichment.xfem_cells
+        weights = self.point_weights(enrichment)
         if self.where == "crack":
-            cells = enrichment.interface_cells
-            segments = [pieces[0][0][1:] for pieces in enrichment.interface_pieces]
-            scale = np.array([[np.linalg.norm(q - p)] for p, q in segments]).reshape(-1, 1, 1)
-        else:
-            cells = enrichment.xfem_cells
-            scale = np.full((len(cells), MAX_PIECES, 1), np.nan)
-            for k, pieces in enumerate(enrichment.pieces):
-                for p, (tri, _) in enumerate(pieces):
-                    e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
-                    scale[k, p, 0] = abs(e1[0] * e2[1] - e1[1] * e2[0])  # |det J| of the piece
+            weights = weights[:, None]
         dofs = self._test_space.dofmap.list[cells, 0]
         raw = b.array.reshape(-1, size)[dofs].reshape(len(cells), self.num_pieces, n,
                                                       components)
-        values = raw / (scale[..., None] * self.weights[None, None, :, None])
+        values = raw / weights[..., None]
         values = values.reshape(len(cells), self.num_pieces, n, *self.value_shape)
         return values[:, 0] if self.where == "crack" else values
+
+    def point_weights(self, enrichment: Enrichment) -> np.ndarray:
+        """The points' quadrature weights in physical measure (weight × |det J| of the record).
+
+        Returns:
+            ``(records, points)`` for ``where="crack"`` (× segment length), ``(records, pieces,
+            points)`` for ``"pieces"`` (× the piece's |det J|; NaN beyond a cell's own pieces).
+        """
+        if self.where == "crack":
+            segments = [pieces[0][0][1:] for pieces in enrichment.interface_pieces]
+            length = np.array([np.linalg.norm(q - p) for p, q in segments]).reshape(-1, 1)
+            return length * self.weights[None, :]
+        scale = np.full((len(enrichment.xfem_cells), MAX_PIECES, 1), np.nan)
+        for k, pieces in enumerate(enrichment.pieces):
+            for p, (tri, _) in enumerate(pieces):
+                e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
+                scale[k, p, 0] = abs(e1[0] * e2[1] - e1[1] * e2[0])  # |det J| of the piece
+        return scale * self.weights[None, None, :]
 
     def minimum(self, enrichment: Enrichment) -> float:
         """The smallest value over all points of all ranks (a scalar expression)."""
