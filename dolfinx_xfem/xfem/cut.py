@@ -47,6 +47,8 @@ __all__ = ["GEOMETRIC_TOLERANCE", "CutData", "compute_cut", "snap_tips_to_edges"
 
 GEOMETRIC_TOLERANCE = 1e-6
 """Relative distance (× the mesh's largest cell edge) within which a vertex lies on the crack."""
+_INSIDE = 1e-10
+"""Barycentric (relative) tolerance of "in the mesh"."""
 
 
 @dataclasses.dataclass
@@ -113,17 +115,33 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _exit_parameter(tri: np.ndarray, p: np.ndarray, t: np.ndarray) -> float:
-    """Distance along unit direction t from p (in or on the CCW triangle) to where it leaves."""
-    best = np.inf
+def _exit(tri: np.ndarray, p: np.ndarray, t: np.ndarray) -> tuple[float, int]:
+    """Where the ray p + s t (p in or on the CCW triangle) leaves it: (s, edge i → i + 1)."""
+    best, exit_edge = np.inf, -1
     for i in range(3):
         a, b = tri[i], tri[(i + 1) % 3]
         edge = b - a
         outward = np.array([edge[1], -edge[0]])
         rate = t @ outward
         if rate > 1e-14 * np.linalg.norm(outward):
-            best = min(best, ((a - p) @ outward) / rate)
-    return max(best, 0.0)
+            s = ((a - p) @ outward) / rate
+            if s < best:
+                best, exit_edge = s, i
+    return best, exit_edge
+
+
+def _exit_parameter(tri: np.ndarray, p: np.ndarray, t: np.ndarray) -> float:
+    """Distance along unit direction t from p (in or on the CCW triangle) to where it leaves."""
+    return max(_exit(tri, p, t)[0], 0.0)
+
+
+def _continues_inside(mesh, vertices: np.ndarray, end: np.ndarray, t: np.ndarray,
+                      h: float) -> bool:
+    """Does the crack, continued a little beyond ``end`` along t, stay in the mesh (collective)?
+
+    Then ``end`` is a tip; otherwise a mouth.
+    """
+    return _locate(mesh, vertices, end + 1e-7 * h * t)[1] >= -_INSIDE
 
 
 def _locate(mesh, vertices: np.ndarray, point: np.ndarray) -> tuple[int, float]:
@@ -166,22 +184,20 @@ def snap_tips_to_edges(mesh, crack: Crack, vertices: np.ndarray | None = None):
     vertices = _cell_vertices(mesh) if vertices is None else vertices
     h = float(mesh.comm.allreduce(np.max(np.linalg.norm(
         vertices - np.roll(vertices, 1, axis=1), axis=2)) if len(vertices) else 0.0, MPI.MAX))
-    inside = 1e-10  # barycentric (relative) tolerance of "in the mesh"
     tips = []
     for at in ("start", "end"):
         pts = crack.points if at == "end" else crack.points[::-1]
         end, before = pts[-1], pts[-2]
         t = (end - before) / np.linalg.norm(end - before)
-        delta = 1e-7 * h
-        if _locate(mesh, vertices, end + delta * t)[1] < -inside:
+        if not _continues_inside(mesh, vertices, end, t, h):
             continue  # a mouth: the crack leaves the mesh here
-        behind, _ = _locate(mesh, vertices, end - delta * t)
+        behind, _ = _locate(mesh, vertices, end - 1e-7 * h * t)
         s = _exit_parameter(vertices[behind], end, t) if behind >= 0 else -np.inf
         s = mesh.comm.allreduce(s, MPI.MAX)
         if s > GEOMETRIC_TOLERANCE * h:
             end = end + s * t
             crack = crack.with_end(end, at)
-            if _locate(mesh, vertices, end + delta * t)[1] < -inside:
+            if not _continues_inside(mesh, vertices, end, t, h):
                 continue  # snapped onto the boundary: the end is now a mouth
         tips.append(end)
     return crack, np.array(tips, dtype=np.float64).reshape(-1, 2)

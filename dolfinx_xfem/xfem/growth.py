@@ -34,7 +34,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.averaging import NonlocalAverage
 from dolfinx_xfem.xfem.crack import Crack
-from dolfinx_xfem.xfem.cut import _cell_vertices, _locate
+from dolfinx_xfem.xfem.cut import _INSIDE, _cell_vertices, _continues_inside, _exit, _locate
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
 
@@ -49,9 +49,6 @@ from mpi4py import MPI  # noqa: E402
 
 __all__ = ["CrackEvent", "CrackGrowth", "GrowthCriterion", "GrowthResult",
            "boundary_candidates", "segment_distance"]
-
-_INSIDE = 1e-10  # barycentric tolerance of "inside the mesh" (that of the cut's tip test)
-
 
 @dataclasses.dataclass(frozen=True)
 class GrowthCriterion:
@@ -212,18 +209,9 @@ def _best_plane(stress: np.ndarray, reference: np.ndarray, kink_limit: float):
 
 def _exit_point(tri: np.ndarray, p: np.ndarray, d: np.ndarray, margin: float):
     """Where the ray p + s d leaves the triangle, moved ``margin`` × edge length off vertices."""
-    best, edge = math.inf, None
-    for i in range(3):
-        a, b = tri[i], tri[(i + 1) % 3]
-        e = b - a
-        outward = np.array([e[1], -e[0]])  # the cut's triangles are counter-clockwise
-        rate = d @ outward
-        if rate > 1e-14 * np.linalg.norm(outward):
-            s = ((a - p) @ outward) / rate
-            if s < best:
-                best, edge = s, (a, b)
-    a, b = edge
-    q = p + best * d
+    s, i = _exit(tri, p, d)
+    a, b = tri[i], tri[(i + 1) % 3]
+    q = p + s * d
     e = b - a
     lam = min(max((q - a) @ e / (e @ e), margin), 1.0 - margin)
     return a + lam * e
@@ -254,6 +242,7 @@ class CrackGrowth:
         self._vertices = _cell_vertices(mesh)
         self._cell_size = np.max(np.linalg.norm(
             self._vertices - np.roll(self._vertices, 1, axis=1), axis=2), axis=1)
+        self._h = mesh.comm.allreduce(float(self._cell_size.max(initial=0.0)), op=MPI.MAX)
         self._arrested: set[tuple[str, str]] = set()
         if candidates is None:
             candidates = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int32))
@@ -284,14 +273,13 @@ class CrackGrowth:
         Returns:
             A list of (crack index, "start" or "end", tip position, unit direction).
         """
-        h = self.mesh.comm.allreduce(float(self._cell_size.max(initial=0.0)), op=MPI.MAX)
         found = []
         for k, crack in enumerate(cracks):
             for at in ("start", "end"):
                 pts = crack.points if at == "end" else crack.points[::-1]
                 tip, before = pts[-1], pts[-2]
                 t = (tip - before) / np.linalg.norm(tip - before)
-                if _locate(self.mesh, self._vertices, tip + 1e-7 * h * t)[1] >= -_INSIDE:
+                if _continues_inside(self.mesh, self._vertices, tip, t, self._h):
                     found.append((k, at, tip, t))
         return found
 
@@ -329,18 +317,13 @@ class CrackGrowth:
         exits = self._nucleation_exits(need, plan[len(tips):])
         if comm.rank == 0:
             decision = self._nucleate(decision[0], need, plan[len(tips):], exits)
-        result = comm.bcast(decision if comm.rank == 0 else None, root=0)
-        for event in result.events:
-            if event.kind == "arrest":
-                end = next(at for k, at, tip, _ in tips if cracks[k].name == event.crack
-                           and _pair(tip) == event.position)
-                self._arrested.add((event.crack, end))
+        result, arrested = comm.bcast(decision if comm.rank == 0 else None, root=0)
+        self._arrested.update(arrested)
         return result
 
     def _advance(self, tip: np.ndarray, direction: np.ndarray):
         """(strength of the cell ahead, exit point, cell size), or None outside (collective)."""
-        h = self.mesh.comm.allreduce(float(self._cell_size.max(initial=0.0)), op=MPI.MAX)
-        cell, margin = _locate(self.mesh, self._vertices, tip + 1e-7 * h * direction)
+        cell, margin = _locate(self.mesh, self._vertices, tip + 1e-7 * self._h * direction)
         data = np.zeros(4)
         if cell >= 0:
             q = _exit_point(self._vertices[cell], tip, direction, self.criterion.vertex_margin)
@@ -351,7 +334,7 @@ class CrackGrowth:
 
     def _decide(self, cracks, tips, plan, ahead):
         """Rank 0: the tips that grow or stop; the sites that may nucleate, best first."""
-        events, new = [], list(cracks)
+        events, new, arrested = [], list(cracks), []
         max_ratio = -math.inf
         for (k, at, tip, _), (_, traction), cell in zip(tips, plan, ahead, strict=False):
             if cell is None:
@@ -363,6 +346,7 @@ class CrackGrowth:
                    for c in others):
                 events.append(CrackEvent("arrest", name, _pair(tip), _pair(tip),
                                          float(traction), float(strength)))
+                arrested.append((name, at))
                 continue
             max_ratio = max(max_ratio, traction / strength)
             if traction >= strength:
@@ -372,15 +356,21 @@ class CrackGrowth:
         sites = self.candidates[0]
         ratios = np.array([plan[len(tips) + j][1] for j in range(len(sites))]
                           ) / self._candidate_strength
-        free = np.array([all(segment_distance(s, s, c.points) >= self.criterion.spacing
-                             for c in new) for s in sites], dtype=bool)
+        free = self._far_from(new, sites)
         if free.any():
             max_ratio = max(max_ratio, float(ratios[free].max()))
         # ratios equal to 10 digits are ties, taken in the candidates' order (by position), so
         # that round-off (e.g. another number of ranks) cannot reorder them
         order = [j for j in np.argsort(-np.round(ratios, 10), kind="stable")
                  if free[j] and ratios[j] >= 1.0]
-        return (new, events, max_ratio), order
+        return (new, events, max_ratio, arrested), order
+
+    def _far_from(self, cracks, points: np.ndarray) -> np.ndarray:
+        """Which points lie at least the spacing away from every crack polyline."""
+        free = np.ones(len(points), dtype=bool)
+        for crack in cracks:
+            free &= np.abs(crack.signed_distance(points)) >= self.criterion.spacing
+        return free
 
     def _nucleation_exits(self, sites: list[int], plan) -> np.ndarray:
         """Exit points of the new cracks through the candidates' cells (collective)."""
@@ -394,13 +384,17 @@ class CrackGrowth:
         self.mesh.comm.Allreduce(local, total, op=MPI.SUM)
         return total
 
-    def _nucleate(self, decided, sites, plan, exits) -> GrowthResult:
-        """Rank 0: accept the sites in order while they keep the spacing to every crack."""
-        new, events, max_ratio = decided
+    def _nucleate(self, decided, sites, plan, exits):
+        """Rank 0: accept the sites in order while they keep the spacing to every crack.
+
+        Returns:
+            ``(result, arrested)``: the check's result and the tips that stopped now.
+        """
+        new, events, max_ratio, arrested = decided
         points, _, _ = self.candidates
         for j, q in zip(sites, exits, strict=True):
             site = points[j]
-            if any(segment_distance(site, site, c.points) < self.criterion.spacing for c in new):
+            if not self._far_from(new, site[None])[0]:
                 continue
             direction, traction = plan[j]
             outside = site - 2.0 * np.linalg.norm(q - site) * direction
@@ -409,4 +403,4 @@ class CrackGrowth:
             new.append(crack)
             events.append(CrackEvent("nucleate", crack.name, _pair(site), _pair(q),
                                      float(traction), float(self._candidate_strength[j])))
-        return GrowthResult(new, events, max_ratio)
+        return GrowthResult(new, events, max_ratio), arrested
