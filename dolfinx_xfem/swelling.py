@@ -399,9 +399,8 @@ class SwellingProblem:
             self._update_cracks(cracks, new_largest_opening)
 
     def _update_cracks(self, cracks, new_largest_opening) -> None:
-        old_crack_dofs = self._crack_potential_dofs()
-        self._old_crack_potential = (self._dof_coordinates(old_crack_dofs),
-                                     self.w.x.array[old_crack_dofs].copy())
+        old_dofs = self._crack_potential_dofs()
+        old_x, old_values = self._dof_coordinates(old_dofs), self.w.x.array[old_dofs].copy()
         self.cracks = list(cracks)
         self.cut = xfem.compute_cut(self.mesh, self.cracks)
         self.enrichment = xfem.Enrichment(self.space, self.cut)
@@ -409,7 +408,8 @@ class SwellingProblem:
                                         else float(new_largest_opening))
         self.opening_history.update(self.enrichment)
         self.problem.update(self.enrichment, self._crack_state_bcs(),
-                            crack_field_values=self._new_crack_potential)
+                            crack_field_values=lambda dofs: self._new_crack_potential(
+                                dofs, old_x, old_values))
         self.bcs = self.problem.bcs
         # The last accepted state moves with the current one.
         for bc in self.enrichment.bcs:
@@ -422,23 +422,33 @@ class SwellingProblem:
         for listener in self.crack_state_listeners:
             listener(self.enrichment)
 
-    def _dof_coordinates(self, dofs: np.ndarray) -> np.ndarray:
-        """Coordinates of μ_d dofs (mixed-space numbering)."""
-        V_d, crack_map = self.space.collapsed(CRACK_POTENTIAL)
+    def _crack_potential_nodes(self, dofs: np.ndarray) -> np.ndarray:
+        """The nodes of μ_d's collapsed space of μ_d dofs in the mixed space's numbering."""
+        _, crack_map = self.space.collapsed(CRACK_POTENTIAL)
         position = np.full(len(self.w.x.array), -1, dtype=np.int64)
         position[crack_map] = np.arange(len(crack_map))
-        return V_d.tabulate_dof_coordinates()[position[dofs], :2]
+        return position[dofs]
 
-    def _new_crack_potential(self, dofs: np.ndarray) -> np.ndarray:
+    def _dof_coordinates(self, dofs: np.ndarray) -> np.ndarray:
+        """Coordinates of μ_d dofs (mixed-space numbering)."""
+        V_d, _ = self.space.collapsed(CRACK_POTENTIAL)
+        return V_d.tabulate_dof_coordinates()[self._crack_potential_nodes(dofs), :2]
+
+    def _new_crack_potential(self, dofs: np.ndarray, old_x: np.ndarray,
+                             old_values: np.ndarray) -> np.ndarray:
         """μ_d where a crack reaches new nodes: that of the crack's nearest old node.
 
         μ_d has no memory (no time derivative of its own), so this is only Newton's starting
         point: continuing the channel's μ_d keeps its gradient small where the new segment
         opens (the cubic law's conductivity makes a jump there a large flux). Nodes of a new
         crack, farther than two cells from the old ones, start at the faces' mean μ.
+
+        Args:
+            dofs: the μ_d dofs the new cracks free.
+            old_x: positions of the μ_d dofs on the old cracks.
+            old_values: μ_d there.
         """
         values = self._faces_mean_chemical_potential(dofs)
-        old_x, old_values = self._old_crack_potential
         if len(old_x) and len(dofs):
             x = self._dof_coordinates(dofs)
             distance = np.linalg.norm(x[:, None] - old_x[None], axis=2)
@@ -454,12 +464,10 @@ class SwellingProblem:
         V_d, crack_map = space.collapsed(CRACK_POTENTIAL)
         V_mu, std = space.collapsed(CHEMICAL_POTENTIAL)
         _, enr = space.collapsed(space.enriched_subspace(CHEMICAL_POTENTIAL))
-        position = np.full(len(self.w.x.array), -1, dtype=np.int64)
-        position[crack_map] = np.arange(len(crack_map))
         # the same P1 node in μ's numbering, through the cells' dof lists
         node_of = np.empty(len(crack_map), dtype=np.int64)
         node_of[V_d.dofmap.list.ravel()] = V_mu.dofmap.list.ravel()
-        nodes = node_of[position[dofs]]
+        nodes = node_of[self._crack_potential_nodes(dofs)]
         slot = space.enriched.index(CHEMICAL_POTENTIAL)
         H = self.enrichment.node_side[slot][nodes]
         active = self.enrichment.active[slot][nodes]
