@@ -22,14 +22,13 @@ from dolfinx_xfem.fracture import (
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
 from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
 from dolfinx_xfem.models import CrackFluid, CrackModel
-from dolfinx_xfem.output import HistoryWriter, SwellingVTXOutput
+from dolfinx_xfem.output import CsvRows, HistoryWriter, SwellingVTXOutput
 from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
 from dolfinx_xfem.time_stepping import TimeStepping, linear_ramp, run_time_loop
 from dolfinx_xfem.xfem.parallel import collective_errors
 
-import csv
 import dataclasses
 import logging
 import pathlib
@@ -44,7 +43,7 @@ from mpi4py import MPI  # noqa: E402
 __all__ = ["BeadCrack", "BeadCracks", "BeadObservables", "BeadResult", "BeadStudy",
            "Discretisation", "Loading", "OutputOptions", "bead_study_to_toml",
            "CrackProfileWriter", "create_bead_growth", "create_bead_problem", "load_bead_study",
-           "radial_crack", "run_bead_study"]
+           "radial_crack", "run_bead_study", "shortened_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -201,6 +200,14 @@ class BeadStudy:
 _SECTIONS = {"geometry": BeadGeometry, "environment": Environment, "loading": Loading,
              "time": TimeStepping, "discretisation": Discretisation, "output": OutputOptions,
              "cracks": BeadCracks, "growth": GrowthOptions}
+
+
+def shortened_study(study: BeadStudy, end_time: float, directory: str) -> BeadStudy:
+    """The study run to ``end_time`` into ``directory``, with the picture times within it."""
+    return dataclasses.replace(
+        study, time=dataclasses.replace(study.time, end_time=end_time),
+        output=dataclasses.replace(study.output, directory=directory, picture_times=[
+            t for t in study.output.picture_times if t <= end_time]))
 
 
 def load_bead_study(path: str | pathlib.Path) -> BeadStudy:
@@ -552,11 +559,9 @@ class CrackProfileWriter:
     def __init__(self, problem, path: pathlib.Path, times):
         self.problem, self.path, self.times = problem, pathlib.Path(path), sorted(times)
         self.profiles: dict[float, dict] = {}
-        with collective_errors(problem.mesh.comm):
-            if problem.mesh.comm.rank == 0:
-                with open(self.path, "w", newline="") as f:
-                    csv.writer(f).writerow(["time", "crack", "x", "y", "radius", "opening",
-                                            "crack_potential", "largest_opening"])
+        self._csv = CsvRows(self.path, problem.mesh.comm, [
+            "time", "crack", "x", "y", "radius", "opening", "crack_potential",
+            "largest_opening"])
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""
@@ -568,15 +573,11 @@ class CrackProfileWriter:
         profile = {name: values[order] for name, values in p.items()}
         profile["radius"] = radius[order]
         self.profiles[record.time] = profile
-        with collective_errors(self.problem.mesh.comm):
-            if self.problem.mesh.comm.rank == 0:
-                with open(self.path, "a", newline="") as f:
-                    csv.writer(f).writerows(
-                        [record.time, int(c), x, y, r, u, mu, k]
-                        for c, (x, y), r, u, mu, k in zip(
-                            profile["crack"], profile["points"], profile["radius"],
-                            profile["opening"], profile["crack_potential"],
-                            profile["largest_opening"], strict=True))
+        self._csv.append(
+            [record.time, int(c), x, y, r, u, mu, k]
+            for c, (x, y), r, u, mu, k in zip(
+                profile["crack"], profile["points"], profile["radius"], profile["opening"],
+                profile["crack_potential"], profile["largest_opening"], strict=True))
 
 
 class _PictureTaker:

@@ -21,9 +21,8 @@ from __future__ import annotations
 from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.materials import check_fields
-from dolfinx_xfem.xfem.parallel import collective_errors
+from dolfinx_xfem.output import CsvRows
 
-import csv
 import dataclasses
 import logging
 import math
@@ -159,22 +158,15 @@ class CrackEventWriter:
     """
 
     def __init__(self, path: pathlib.Path, comm):
-        self.path, self.comm = pathlib.Path(path), comm
-        with collective_errors(comm):
-            if comm.rank == 0:
-                with open(self.path, "w", newline="") as f:
-                    csv.writer(f).writerow(["time", "crack", "kind", "x", "y", "new_x", "new_y",
-                                            "angle", "traction", "strength"])
+        self.path = pathlib.Path(path)
+        self._csv = CsvRows(self.path, comm, ["time", "crack", "kind", "x", "y", "new_x",
+                                              "new_y", "angle", "traction", "strength"])
 
     def __call__(self, time: float, event: xfem.CrackEvent) -> None:
         """Append the event's row."""
-        with collective_errors(self.comm):
-            if self.comm.rank == 0:
-                x, y = event.position
-                with open(self.path, "a", newline="") as f:
-                    csv.writer(f).writerow([time, event.crack, event.kind, x, y, *event.new_tip,
-                                            math.degrees(math.atan2(y, x)), event.traction,
-                                            event.strength])
+        x, y = event.position
+        self._csv.append([[time, event.crack, event.kind, x, y, *event.new_tip,
+                           math.degrees(math.atan2(y, x)), event.traction, event.strength]])
 
 
 class CrackLengthWriter:
@@ -186,10 +178,7 @@ class CrackLengthWriter:
     def __init__(self, problem, path: pathlib.Path):
         self.problem, self.path = problem, pathlib.Path(path)
         self.rows: list[tuple[float, str, float]] = []
-        with collective_errors(problem.mesh.comm):
-            if problem.mesh.comm.rank == 0:
-                with open(self.path, "w", newline="") as f:
-                    csv.writer(f).writerow(["time", "crack", "length"])
+        self._csv = CsvRows(self.path, problem.mesh.comm, ["time", "crack", "length"])
 
     def __call__(self, record) -> None:
         """Append the lengths after an accepted step (collective)."""
@@ -197,7 +186,4 @@ class CrackLengthWriter:
         rows = [(record.time, crack.name, float(length))
                 for crack, length in zip(self.problem.cut.cracks, lengths, strict=True)]
         self.rows += rows
-        with collective_errors(self.problem.mesh.comm):
-            if self.problem.mesh.comm.rank == 0:
-                with open(self.path, "a", newline="") as f:
-                    csv.writer(f).writerows(rows)
+        self._csv.append(rows)

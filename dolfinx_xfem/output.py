@@ -18,7 +18,28 @@ import ufl
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["HistoryWriter", "SwellingVTXOutput"]
+__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput"]
+
+
+class CsvRows:
+    """A CSV file written on rank 0: its header when made, rows appended as they come.
+
+    Collective: an I/O error on rank 0 is raised on every rank.
+    """
+
+    def __init__(self, path: str | pathlib.Path, comm, header):
+        self.path, self.comm = pathlib.Path(path), comm
+        self._write("w", [header])
+
+    def append(self, rows) -> None:
+        """Append rows (sequences of values; only rank 0's are written)."""
+        self._write("a", rows)
+
+    def _write(self, mode: str, rows) -> None:
+        with collective_errors(self.comm):
+            if self.comm.rank == 0:
+                with open(self.path, mode, newline="") as f:
+                    csv.writer(f).writerows(rows)
 
 
 class HistoryWriter:
