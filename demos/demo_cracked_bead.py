@@ -31,7 +31,7 @@
 # opening and μ_d along the crack.
 
 # +
-from dolfinx_xfem.bead import load_bead_study, run_bead_study
+from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
 
@@ -57,10 +57,7 @@ end_time = args.end_time or study.time.end_time
 if args.quick:
     study = dataclasses.replace(study, geometry=BeadGeometry(surface_size=0.02,
                                                              interior_size=0.08))
-study = dataclasses.replace(
-    study, time=dataclasses.replace(study.time, end_time=end_time),
-    output=dataclasses.replace(study.output, directory=args.output, picture_times=[
-        t for t in study.output.picture_times if t <= end_time]))
+study = shortened_study(study, end_time, args.output)
 # -
 
 # ## The run: the CLI's path

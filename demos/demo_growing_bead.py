@@ -35,7 +35,7 @@
 # `crack_lengths.png`.
 
 # +
-from dolfinx_xfem.bead import load_bead_study, run_bead_study
+from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
 
@@ -63,10 +63,7 @@ if args.quick:
 # At 0.02 mm the initial crack starts its run through the middle layer at 4.2 s, where Newton
 # fails (an open problem, see the README); the quick run stops before it.
 end_time = args.end_time or (4.1 if args.quick else study.time.end_time)
-study = dataclasses.replace(
-    study, time=dataclasses.replace(study.time, end_time=end_time),
-    output=dataclasses.replace(study.output, directory=args.output, picture_times=[
-        t for t in study.output.picture_times if t <= end_time]))
+study = shortened_study(study, end_time, args.output)
 # -
 
 # ## The run

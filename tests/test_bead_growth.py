@@ -30,19 +30,14 @@ from dolfinx_xfem.materials import ParameterError
 from dolfinx_xfem.meshes import BeadGeometry
 
 import dataclasses
-import json
 import math
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from mpi4py import MPI
+from mpi_scripts import run_json
 from test_crack_update import total_fields
 
-HERE = pathlib.Path(__file__).parent
-MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
 END_TIME = 4.1
 STUDY = dataclasses.replace(
     BeadStudy(), geometry=BeadGeometry(surface_size=0.02, interior_size=0.08),
@@ -174,14 +169,8 @@ def test_every_inserted_segment_opens(baseline):
 
 @pytest.mark.mpi
 def test_growth_decisions_same_on_1_and_2_ranks():
-    def run(ranks):
-        result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n",
-                                 str(ranks), sys.executable, str(HERE / "bead_growth_script.py")],
-                                check=True, capture_output=True, text=True, timeout=900,
-                                cwd=HERE)
-        return json.loads(result.stdout.strip().splitlines()[-1])
-
-    serial, parallel = run(1), run(2)
+    serial, parallel = (run_json("bead_growth_script.py", ranks, timeout=900)
+                        for ranks in (1, 2))
     print(f"1 rank: {serial}\n2 ranks: {parallel}")
     assert len(serial) >= 1
     assert [e[:2] for e in parallel] == [e[:2] for e in serial]

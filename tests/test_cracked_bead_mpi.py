@@ -4,24 +4,14 @@ The bead with its initial crack (which opens; the crack lies on one rank), and a
 crack crosses the partition (held shut by the crack fluid's suction).
 """
 
-import json
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-
-HERE = pathlib.Path(__file__).parent
-MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
+from mpi_scripts import run_json
 
 
 def run(ranks: int, script: str = "cracked_bead_script.py") -> dict:
-    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", str(ranks),
-                             sys.executable, str(HERE / script)],
-                            capture_output=True, text=True, timeout=600, cwd=HERE)
-    assert result.returncode == 0, result.stderr[-3000:]
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return run_json(script, ranks)
 
 
 @pytest.mark.mpi

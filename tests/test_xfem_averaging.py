@@ -13,11 +13,6 @@ Runs on COMM_WORLD (also under ``mpiexec -n 2``).
 
 from dolfinx_xfem import xfem
 
-import json
-import pathlib
-import subprocess
-import sys
-
 import basix
 import basix.ufl
 import dolfinx
@@ -26,9 +21,8 @@ import pytest
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
+from mpi_scripts import run_json
 
-HERE = pathlib.Path(__file__).parent
-MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
 CRACK = xfem.Crack([[-0.1, 0.37], [1.1, 0.52]])  # through the square: no tip
 L_A = 0.06
 
@@ -128,12 +122,7 @@ def test_bad_length_is_refused():
 
 @pytest.mark.mpi
 def test_same_on_1_2_and_3_ranks():
-    def run(ranks):
-        result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n",
-                                 str(ranks), sys.executable, str(HERE / "averaging_script.py")],
-                                check=True, capture_output=True, text=True, timeout=600)
-        return np.array(json.loads(result.stdout.strip().splitlines()[-1]))
-
-    serial = run(1)
+    serial = np.array(run_json("averaging_script.py", 1))
     for ranks in (2, 3):
-        np.testing.assert_allclose(run(ranks), serial, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(np.array(run_json("averaging_script.py", ranks)), serial,
+                                   rtol=1e-12, atol=1e-14)

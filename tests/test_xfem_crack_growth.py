@@ -15,11 +15,7 @@
 from dolfinx_xfem import xfem
 from dolfinx_xfem.meshes import BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
 
-import json
 import math
-import pathlib
-import subprocess
-import sys
 
 import basix.ufl
 import dolfinx
@@ -28,10 +24,9 @@ import pytest
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
+from mpi_scripts import run_json
 from test_xfem_conforming import sigma, solve
 
-HERE = pathlib.Path(__file__).parent
-MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
 N = 21  # odd: the crack line y = 0.5 is not a grid line
 H = 1.0 / N
 
@@ -268,13 +263,6 @@ def test_spacing_smaller_than_an_element_is_refused():
 
 @pytest.mark.mpi
 def test_nucleation_sites_same_on_1_and_2_ranks():
-    def run(ranks):
-        result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n",
-                                 str(ranks), sys.executable, str(HERE / "nucleation_script.py")],
-                                check=True, capture_output=True, text=True, timeout=600,
-                                cwd=HERE)
-        return np.array(json.loads(result.stdout.strip().splitlines()[-1]))
-
-    serial, parallel = run(1), run(2)
+    serial, parallel = (np.array(run_json("nucleation_script.py", ranks)) for ranks in (1, 2))
     assert len(serial) >= 4
     np.testing.assert_allclose(parallel, serial, rtol=0, atol=1e-12)

@@ -1,27 +1,16 @@
 """XFEM on 1 and 2 MPI ranks gives the same solution (the plate with an inclined edge crack)."""
 
-import json
-import pathlib
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-
-HERE = pathlib.Path(__file__).parent
-MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
-
-
-def run(ranks: int) -> dict:
-    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", str(ranks),
-                             sys.executable, str(HERE / "xfem_plate_script.py")],
-                            check=True, capture_output=True, text=True, timeout=600, cwd=HERE)
-    return json.loads(result.stdout.strip().splitlines()[-1])
+from mpi_scripts import HERE, mpiexec, run_json
 
 
 @pytest.mark.mpi
 def test_xfem_plate_same_on_1_and_2_ranks():
-    serial, parallel = run(1), run(2)
+    serial, parallel = run_json("xfem_plate_script.py", 1), run_json("xfem_plate_script.py", 2)
     print(f"1 rank: {serial}\n2 ranks: {parallel}")
     assert serial["xfem_cells"] == parallel["xfem_cells"] > 10
     assert parallel["energy"] == pytest.approx(serial["energy"], rel=1e-10)
@@ -35,24 +24,16 @@ def test_xfem_plate_same_on_1_and_2_ranks():
                                     "test_xfem_averaging.py"])
 def test_xfem_test_modules_on_2_ranks(module):
     """The XFEM test modules on COMM_WORLD, under `mpiexec -n 2 python -m pytest <module>`."""
-    result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n", "2",
-                             sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                             "-m", "not mpi",
-                             str(HERE / module)],
+    result = subprocess.run([*mpiexec(2), sys.executable, "-m", "pytest", "-q", "-p",
+                             "no:cacheprovider", "-m", "not mpi", str(HERE / module)],
                             capture_output=True, text=True, timeout=600, cwd=HERE)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
 @pytest.mark.mpi
 def test_tips_and_enriched_nodes_do_not_depend_on_the_partition():
-    def counts(ranks):
-        result = subprocess.run([str(MPIEXEC) if MPIEXEC.exists() else "mpiexec", "-n",
-                                 str(ranks), sys.executable, str(HERE / "xfem_tips_script.py")],
-                                check=True, capture_output=True, text=True, timeout=600)
-        return json.loads(result.stdout.strip().splitlines()[-1])
-
-    serial = np.array(counts(1))
+    serial = np.array(run_json("xfem_tips_script.py", 1))
     for ranks in (2, 3):
-        parallel = np.array(counts(ranks))
+        parallel = np.array(run_json("xfem_tips_script.py", ranks))
         np.testing.assert_array_equal(parallel[:, :2], serial[:, :2])  # nodes, XFEM cells
         np.testing.assert_allclose(parallel[:, 2], serial[:, 2], atol=1e-14)  # farthest node
