@@ -14,17 +14,44 @@ import tomllib
 import types
 import typing
 
-__all__ = ["dataclass_from_table", "read_toml", "to_toml"]
+__all__ = ["dataclass_from_table", "read_text", "read_toml", "to_toml"]
+
+
+def read_text(path: str | pathlib.Path, what: str = "study file") -> str:
+    """The text of a UTF-8 file; every error is a ValueError that names the file.
+
+    Args:
+        path: the file.
+        what: what the file is, for messages.
+
+    Raises:
+        ValueError: if the file does not exist, is a folder, cannot be read, or is not UTF-8.
+    """
+    path = pathlib.Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError as err:
+        raise ValueError(f"{what} {path} does not exist") from err
+    except IsADirectoryError as err:
+        raise ValueError(f"{what} {path} is a folder, not a file") from err
+    except OSError as err:
+        if path.is_dir():  # some systems say EACCES or EISDIR differently
+            raise ValueError(f"{what} {path} is a folder, not a file") from err
+        raise ValueError(f"{what} {path} cannot be read: {err.strerror or err}") from err
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise ValueError(f"{what} {path} is not UTF-8 text: byte {data[err.start]:#04x} on line "
+                         f"{line} ({err.reason})") from err
 
 
 def read_toml(path: str | pathlib.Path) -> dict:
-    """Read a TOML file; errors name the file."""
+    """Read a TOML file; errors (see :func:`read_text`, and invalid TOML) name the file."""
     path = pathlib.Path(path)
+    text = read_text(path)
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError as err:
-        raise ValueError(f"study file {path} does not exist") from err
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"study file {path} is not valid TOML: {err}") from err
 
@@ -41,8 +68,10 @@ def dataclass_from_table(cls, table, where: str):
         ParameterError: on a missing table or key, an unknown key, a value of the wrong type, or
             a value the dataclass rejects.
     """
-    if not isinstance(table, dict):
+    if table is None:
         raise ParameterError(f"missing TOML table [{where}]")
+    if not isinstance(table, dict):
+        raise ParameterError(f"TOML key {where} must be a table, got {table!r}")
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     missing = [n for n in names if n not in table]
