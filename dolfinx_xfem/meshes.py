@@ -13,17 +13,21 @@ XFEM. Both faces of the cut are tagged :data:`SLIT_FACET_TAG`.
 from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.materials import check_fields
+from dolfinx_xfem.materials import ParameterError, check_fields
 
 import dataclasses
+import logging
 
 import numpy as np
 
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402
 
-__all__ = ["BEAD_CELL_TAGS", "BEAD_FACET_TAGS", "SLIT_FACET_TAG", "BeadGeometry", "RadialSlit",
-           "check_bead_tags", "create_bead_mesh", "read_bead_mesh"]
+__all__ = ["BEAD_CELL_TAGS", "BEAD_FACET_TAGS", "MAX_BEAD_CELLS", "SLIT_FACET_TAG", "BeadGeometry",
+           "RadialSlit", "check_bead_tags", "check_cell_count", "create_bead_mesh",
+           "estimate_cell_count", "read_bead_mesh"]
+
+logger = logging.getLogger(__name__)
 
 BEAD_CELL_TAGS = {"core": 1, "middle": 2, "shell": 3}
 """Physical-group name and cell tag of each material region."""
@@ -31,6 +35,12 @@ BEAD_FACET_TAGS = {"outer": 10}
 """Physical-group name and facet tag of the outer surface (the bath)."""
 SLIT_FACET_TAG = 11
 """Facet tag (physical group ``slit``) of both faces of a :class:`RadialSlit`."""
+MAX_BEAD_CELLS = 1_000_000
+"""The most cells :func:`create_bead_mesh` makes unless told otherwise (``max_cells``).
+
+The count is estimated before gmsh runs (:func:`estimate_cell_count`), so that a mistyped mesh
+size is refused at once instead of meshing for minutes; the paper's mesh has about 8000 cells.
+"""
 
 
 @dataclasses.dataclass(slots=True, frozen=True)
@@ -77,8 +87,50 @@ class RadialSlit:
         check_fields(self, {"angle_degrees": {}, "length": {"low": 0.0}})
 
 
+def estimate_cell_count(geometry: BeadGeometry) -> int:
+    """About how many triangles :func:`create_bead_mesh` makes (no slit), before meshing.
+
+    The area of the disk divided by that of an equilateral triangle of the local size: the
+    shell at ``surface_size``, the interior graded linearly in r from ``surface_size`` at
+    ``inner_radius`` to ``interior_size`` at the centre, as the gmsh size field is. Measured
+    against gmsh from 900 to 70 000 cells: 0.83 to 0.99 times the cells made.
+    """
+    g = geometry
+    area = np.sqrt(3.0) / 4.0
+    shell = np.pi * (g.outer_radius**2 - g.inner_radius**2) / (area * g.surface_size**2)
+    n = 2000  # midpoint rule over the interior disk, in r
+    r = (np.arange(n) + 0.5) * (g.inner_radius / n)
+    h = g.interior_size + (g.surface_size - g.interior_size) * r / g.inner_radius
+    interior = float(np.sum(2.0 * np.pi * r / (area * h**2)) * (g.inner_radius / n))
+    return max(1, round(shell + interior))
+
+
+def check_cell_count(geometry: BeadGeometry, max_cells: int | None = None) -> int:
+    """The estimated cell count of the bead mesh, refused above the limit.
+
+    Args:
+        geometry: radii and mesh sizes.
+        max_cells: the limit; None: :data:`MAX_BEAD_CELLS` (read when called).
+
+    Returns:
+        The estimate (:func:`estimate_cell_count`).
+
+    Raises:
+        ParameterError: naming the mesh sizes, the estimate and the limit, if it is exceeded.
+    """
+    limit = MAX_BEAD_CELLS if max_cells is None else max_cells
+    estimate = estimate_cell_count(geometry)
+    if estimate > limit:
+        raise ParameterError(
+            f"geometry.surface_size = {geometry.surface_size:g} mm and geometry.interior_size = "
+            f"{geometry.interior_size:g} mm give about {estimate:.3g} cells, more than the limit "
+            f"of {limit} cells (dolfinx_xfem.meshes.MAX_BEAD_CELLS; the command line's "
+            "--max-cells): choose larger mesh sizes, or raise the limit")
+    return estimate
+
+
 def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0,
-                     slit: RadialSlit | None = None):
+                     slit: RadialSlit | None = None, max_cells: int | None = None):
     """Mesh the bead with gmsh on ``rank`` and distribute it over ``comm``.
 
     Args:
@@ -88,6 +140,8 @@ def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0,
         slit: if given, cut the mesh along this radial slit: its nodes are duplicated (the
             mouth node on the outer circle too, the tip node not), the mesh size along it is
             ``surface_size``, and the facets on both of its faces carry :data:`SLIT_FACET_TAG`.
+        max_cells: refuse (ParameterError, before gmsh runs) a mesh estimated to have more
+            cells than this; None: :data:`MAX_BEAD_CELLS`.
 
     Returns:
         ``(mesh, cell_tags, facet_tags)``; tags as in :data:`BEAD_CELL_TAGS` and
@@ -98,6 +152,9 @@ def create_bead_mesh(geometry: BeadGeometry, comm=MPI.COMM_WORLD, rank: int = 0,
     if slit is not None and not slit.length < geometry.outer_radius - geometry.core_radius:
         raise ValueError(f"RadialSlit.length = {slit.length} must be less than outer_radius - "
                          f"core_radius = {geometry.outer_radius - geometry.core_radius}")
+    estimate = check_cell_count(geometry, max_cells)
+    logger.info("bead mesh: about %d cells expected (limit %d)", estimate,
+                MAX_BEAD_CELLS if max_cells is None else max_cells)
 
     initialized_here = not gmsh.isInitialized()
     if initialized_here:
