@@ -9,7 +9,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["Environment", "Material", "ParameterError"]
+__all__ = ["Environment", "Material", "ParameterError", "check_common_stress_free_state",
+           "stress_free_chemical_potential"]
 
 
 class ParameterError(ValueError):
@@ -107,3 +108,41 @@ class Environment:
     def RT(self) -> float:  # noqa: N802  (the paper's symbol)
         """R·T [N·mm/mmol]; R·T times a concentration is a pressure in MPa."""
         return self.gas_constant * self.temperature
+
+
+def stress_free_chemical_potential(material: Material, environment: Environment) -> float:
+    """μ₀ = −π(J = 1) [MPa]: with u = 0 and μ = μ₀ the gel is stress free (eq. 12 at J = 1).
+
+    At J = 1 the fixed charge density is c_fc0, so μ₀ depends on the material only through it.
+    """
+    c, c_ex = material.fixed_charge_density, environment.external_concentration
+    return -environment.RT * (math.sqrt(c * c + 4 * c_ex * c_ex) - 2 * c_ex)
+
+
+def check_common_stress_free_state(materials: dict[str, Material], environment: Environment,
+                                   where: str = "materials") -> float:
+    """The one μ₀ of all materials; a stress-free start needs the same in every material.
+
+    Args:
+        materials: the materials by name.
+        environment: the bath.
+        where: dotted name of the materials' table, for messages.
+
+    Returns:
+        μ₀ [MPa], rounded to 14 decimals as :class:`~dolfinx_xfem.swelling.SwellingProblem`
+        compares it.
+
+    Raises:
+        ParameterError: naming every material's ``fixed_charge_density`` and μ₀ when they
+            differ.
+    """
+    values = {name: round(stress_free_chemical_potential(m, environment), 14)
+              for name, m in materials.items()}
+    if len(set(values.values())) > 1:
+        given = ", ".join(f"{where}.{name}.fixed_charge_density = "
+                          f"{materials[name].fixed_charge_density:g} (mu0 = {mu:.6g} MPa)"
+                          for name, mu in values.items())
+        raise ParameterError(f"a stress-free start needs the same osmotic pressure pi(J = 1), "
+                             f"that is the same fixed_charge_density, in every material; got "
+                             f"{given}")
+    return next(iter(values.values()))
