@@ -89,6 +89,16 @@ class OutputOptions:
     picture_times: list[float] = dataclasses.field(default_factory=lambda: [1.0])
     """Times [s] at which to render pictures (the first step at or after each), besides the end."""
 
+    def __post_init__(self):
+        if not isinstance(self.directory, str) or not self.directory.strip():
+            raise ParameterError(f"OutputOptions.directory must name a folder, got "
+                                 f"{self.directory!r}")
+        for i, t in enumerate(self.picture_times):
+            if (not isinstance(t, int | float) or isinstance(t, bool) or not t >= 0.0
+                    or t == float("inf")):
+                raise ParameterError(f"OutputOptions.picture_times[{i}] = {t!r} must be a finite "
+                                     "time >= 0 [s]")
+
 
 @dataclasses.dataclass(slots=True, frozen=True)
 class BeadCrack:
@@ -195,6 +205,9 @@ class BeadStudy:
         if set(self.materials) != set(BEAD_CELL_TAGS):
             raise ParameterError(f"BeadStudy.materials needs exactly the regions "
                                  f"{sorted(BEAD_CELL_TAGS)}, got {sorted(self.materials)}")
+        from dolfinx_xfem.materials import check_common_stress_free_state
+
+        check_common_stress_free_state(self.materials, self.environment)
 
 
 _SECTIONS = {"geometry": BeadGeometry, "environment": Environment, "loading": Loading,
