@@ -1,63 +1,311 @@
-"""Command line: ``dolfinx-xfem run study.toml`` runs a bead study; ``template`` writes one."""
+"""Command line: ``dolfinx-xfem run study.toml`` runs a bead study; ``template`` writes one.
+
+A user's mistake is one message, never a traceback: the study file (missing, a folder,
+unreadable, not UTF-8, not TOML, a missing, unknown or invalid key), the run folder (a file, not
+writable, already holding results), a mesh finer than the limit. Exit codes:
+
+* 0: done;
+* 1: the run started and failed (the time loop gave up, an I/O error while writing, or an
+  internal error, which is shown with its traceback);
+* 2: a user's mistake (the arguments, the study file, the run folder); nothing was run;
+* 130: interrupted (Ctrl-C).
+
+Under MPI only rank 0 prints and every rank exits with the same code. An error that arises on
+some ranks only is agreed over all of them; where the others cannot hear of it (they are
+waiting in a collective call of the solver), the failing rank aborts the job after
+:data:`AGREEMENT_TIMEOUT` seconds instead of letting it hang.
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import logging
+import os
 import pathlib
 import sys
+import time
 
-__all__ = ["main"]
+__all__ = ["AGREEMENT_TIMEOUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "main"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+"""Exit codes: done; a run that failed; a user's mistake; interrupted."""
+AGREEMENT_TIMEOUT = 30.0
+"""Seconds a rank that ends waits for the others before it aborts the MPI job."""
+
+logger = logging.getLogger("dolfinx_xfem.cli")
+
+
+def _launcher_rank() -> int:
+    """This process's MPI rank as the launcher tells it (before MPI is imported), else 0."""
+    for name in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"):
+        value = os.environ.get(name, "")
+        if value.isdigit():
+            return int(value)
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser that prints (help, usage errors) on rank 0 only."""
+
+    def _print_message(self, message, file=None):
+        if _launcher_rank() == 0:
+            super()._print_message(message, file)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="dolfinx-xfem",
         description="Swelling hydrogel beads with dolfinx 0.11 (Ding et al., Polymers 2019). "
-                    "Run under MPI with `mpiexec -n N dolfinx-xfem run study.toml`.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a bead study from a TOML file",
-                         description="Run the bead to swelling equilibrium; writes VTX files, "
-                                     "history.csv and pictures to [output] directory.")
-    run.add_argument("study", type=pathlib.Path, help="TOML file with every parameter "
+                    "Run under MPI with `mpiexec -n N dolfinx-xfem run study.toml`. Exit codes: "
+                    "0 done, 1 the run failed, 2 a mistake in the arguments, the study file or "
+                    "the run folder, 130 interrupted.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser(
+        "run", help="run a bead study from a TOML file",
+        description="Run the bead to swelling equilibrium; writes VTX files, history.csv and "
+                    "pictures to [output] directory, with a copy of the study (study.toml) and "
+                    "provenance.json. A folder that holds results already is refused unless "
+                    "--overwrite.")
+    run.add_argument("study", type=pathlib.Path, nargs="?", help="TOML file with every parameter "
                      "(write one with `dolfinx-xfem template`)")
-    run.add_argument("--output", type=pathlib.Path, help="override [output] directory")
+    run.add_argument("--resume", type=pathlib.Path, metavar="FOLDER",
+                     help="continue the run in FOLDER from its last checkpoint (instead of STUDY)")
+    run.add_argument("--output", type=pathlib.Path, metavar="DIR",
+                     help="override [output] directory")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace the results of a previous run in the output folder (its "
+                          "files only: provenance.json, study.toml, *.csv, *.png, *.bp, "
+                          "checkpoint*)")
+    run.add_argument("--max-cells", type=_positive_int, metavar="N",
+                     help="refuse meshes estimated to have more than N cells (default: "
+                          "dolfinx_xfem.meshes.MAX_BEAD_CELLS)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--quiet", action="store_true", help="log warnings only")
     template = sub.add_parser("template", help="write the paper's study as a TOML file")
     template.add_argument("path", type=pathlib.Path, help="file to write")
+    template.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    parser.set_defaults(run_parser=run)
     return parser
 
 
+class _Stop(Exception):
+    """The end of a command, agreed by every rank: its exit code and message."""
+
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code, self.message = code, message
+
+
+def _classify(err: BaseException) -> tuple[int, str]:
+    """Exit code and message of an error."""
+    from dolfinx_xfem import time_stepping
+
+    import traceback
+
+    if isinstance(err, _Stop):
+        return err.code, err.message
+    if isinstance(err, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, "dolfinx-xfem: interrupted"
+    if isinstance(err, ValueError | NotImplementedError):
+        return EXIT_USAGE, f"dolfinx-xfem: error: {err}"
+    stepping_error = getattr(time_stepping, "TimeSteppingError", RuntimeError)
+    if isinstance(err, stepping_error | RuntimeError):
+        return EXIT_FAILED, f"dolfinx-xfem: run failed: {err}"
+    if isinstance(err, OSError):
+        return EXIT_FAILED, f"dolfinx-xfem: run failed: {err}"
+    trace = "".join(traceback.format_exception(err)).rstrip()
+    return EXIT_FAILED, ("dolfinx-xfem: internal error (a bug: please report it with what "
+                         f"follows)\n{trace}")
+
+
+class _Agreement:
+    """Decisions taken by all ranks together, on a communicator of their own."""
+
+    def __init__(self, comm):
+        self.rank, self.size = comm.rank, comm.size
+        self.comm = comm.Dup() if comm.size > 1 else None
+
+    def check(self, function, *args, rank_0_only: bool = False):
+        """``function(*args)`` on every rank; if it fails on any, raise :class:`_Stop` on all.
+
+        ``function`` must make no collective call. With ``rank_0_only`` it runs on rank 0 alone
+        (the other ranks return None) and its message is not marked with the rank.
+        """
+        value, failure = None, None
+        try:
+            if self.rank == 0 or not rank_0_only:
+                value = function(*args)
+        except (Exception, KeyboardInterrupt) as err:
+            failure = _classify(err)
+        if rank_0_only and self.comm is not None:
+            failure = self.comm.bcast(failure, root=0)
+        failures = [failure] if self.comm is None else self.comm.allgather(failure)
+        failed = [(rank, f) for rank, f in enumerate(failures) if f is not None]
+        if failed:
+            raise _Stop(*self._choose(failed))
+        return value
+
+    def _choose(self, failed) -> tuple[int, str]:
+        """The lowest failing rank's code and message (its rank named unless all said it)."""
+        rank, (code, message) = failed[0]
+        if len(failed) < self.size or any(f != failed[0][1] for _, f in failed):
+            message = f"{message} (on rank {rank})"
+        return code, message
+
+    def finish(self, code: int, message: str | None) -> tuple[int, str | None]:
+        """The exit code and message of the job, agreed at its end by every rank.
+
+        A rank that waits longer than :data:`AGREEMENT_TIMEOUT` for the others (they are stuck
+        waiting for it in a collective call) prints its message and aborts the job.
+        """
+        if self.comm is None:
+            return code, message
+        import numpy as np
+
+        codes = np.zeros(self.size, dtype=np.int64)
+        request = self.comm.Iallgather(np.array([code], dtype=np.int64), codes)
+        deadline = time.monotonic() + AGREEMENT_TIMEOUT
+        while not request.Test():
+            if time.monotonic() > deadline:
+                print(f"{message or 'dolfinx-xfem: error'} (rank {self.rank}: the other ranks "
+                      f"did not answer within {AGREEMENT_TIMEOUT:g} s; aborting the job)",
+                      file=sys.stderr, flush=True)
+                self.comm.Abort(code or EXIT_FAILED)
+            time.sleep(0.005)
+        messages = self.comm.allgather(message)
+        failed = [(r, (int(c), messages[r])) for r, c in enumerate(codes) if c != EXIT_OK]
+        self.comm.Free()
+        self.comm = None
+        if not failed:
+            return EXIT_OK, None
+        return self._choose(failed)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``dolfinx-xfem`` console script."""
-    args = _parser().parse_args(argv)
-    from dolfinx_xfem.bead import BeadStudy, bead_study_to_toml, load_bead_study, run_bead_study
-    from dolfinx_xfem.logging_utils import configure_logging
+    """Entry point of the ``dolfinx-xfem`` console script; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)  # a usage error exits with EXIT_USAGE (argparse's 2)
+    if args.command == "run":
+        if (args.study is None) == (args.resume is None):
+            args.run_parser.error("give either STUDY or --resume FOLDER")
+        if args.resume is not None and (args.output is not None or args.overwrite):
+            args.run_parser.error("--resume continues in its own folder: no --output or "
+                                  "--overwrite")
+    import dolfinx_xfem  # noqa: F401  (loads the MPI that mpi4py uses)
 
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
-    if args.command == "template":
-        if comm.rank == 0:
-            args.path.write_text(bead_study_to_toml(BeadStudy()))
-            print(f"wrote {args.path}")
-        return 0
-    configure_logging(comm, logging.WARNING if args.quiet else logging.INFO)
+    agreement = _Agreement(comm)
+    code, message = EXIT_OK, None
     try:
-        study = load_bead_study(args.study)
-    except ValueError as err:
-        if comm.rank == 0:
-            print(f"dolfinx-xfem: error: {err}", file=sys.stderr)
-        return 2
-    if args.output is not None:
-        study = dataclasses.replace(
-            study, output=dataclasses.replace(study.output, directory=str(args.output)))
-    result = run_bead_study(study, comm, progress=not args.no_progress)
+        {"run": _run, "template": _template}[args.command](args, comm, agreement)
+    except (Exception, KeyboardInterrupt) as err:
+        code, message = _classify(err)
+    code, message = agreement.finish(code, message)
+    if comm.rank == 0 and message:
+        print(message, file=sys.stderr, flush=True)
+    return code
+
+
+def _template(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem.bead import BeadStudy, bead_study_to_toml
+
+    path: pathlib.Path = args.path
+
+    def write() -> None:
+        if path.is_dir():
+            raise ValueError(f"{path} is a folder: name the study file to write")
+        if path.exists() and not args.overwrite:
+            raise ValueError(f"{path} exists: pass --overwrite to replace it, or name a new file")
+        try:
+            path.write_text(bead_study_to_toml(BeadStudy()), encoding="utf-8")
+        except OSError as err:
+            raise ValueError(f"cannot write {path}: {err.strerror or err}") from err
+
+    agreement.check(write, rank_0_only=True)
+    if comm.rank == 0:
+        print(f"wrote {path}")
+
+
+def _run(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem import bead, meshes
+    from dolfinx_xfem.logging_utils import configure_logging
+    from dolfinx_xfem.parameters import read_text
+
+    configure_logging(comm, logging.WARNING if args.quiet else logging.INFO)
+    if args.max_cells is not None:
+        meshes.MAX_BEAD_CELLS = args.max_cells
+    progress = not args.no_progress
+    if args.resume is not None:
+        resume = getattr(bead, "resume_bead_study", None)
+        if resume is None:
+            raise _Stop(EXIT_USAGE, "dolfinx-xfem: error: --resume is not available in this "
+                                    "version of dolfinx_xfem")
+        _report(comm, resume(args.resume, comm, progress=progress))
+        return
+    path: pathlib.Path = args.study
+    text = agreement.check(read_text, path)
+
+    def load():
+        try:
+            study = bead.load_bead_study(path)
+            meshes.check_cell_count(study.geometry)  # before a folder is made or gmsh runs
+        except ValueError as err:
+            raise ValueError(str(err) if str(path) in str(err) else f"{path}: {err}") from err
+        if args.output is not None:
+            study = dataclasses.replace(study, output=dataclasses.replace(
+                study.output, directory=str(args.output)))
+        return study
+
+    study = agreement.check(load)
+    try:
+        result = _run_study(bead, study, comm, text, args.overwrite, progress)
+    except (RuntimeError, OSError) as err:
+        code, message = _classify(err)
+        raise _Stop(code, f"{message} (the results so far are in {study.output.directory})"
+                    ) from err
+    _report(comm, result)
+
+
+def _run_study(bead, study, comm, text: str, overwrite: bool, progress: bool):
+    """Run the study; its folder is refused or made first (by run_bead_study or here)."""
+    import inspect
+
+    if "study_text" in inspect.signature(bead.run_bead_study).parameters:
+        return bead.run_bead_study(study, comm, progress=progress, overwrite=overwrite,
+                                   study_text=text)
+    # Until run_bead_study makes the run folder itself.
+    from dolfinx_xfem.run_folder import RunFolder
+
+    folder = RunFolder.create(study.output.directory, comm, study_text=text,
+                              overwrite=overwrite)
+    try:
+        result = bead.run_bead_study(study, comm, progress=progress)
+    except KeyboardInterrupt:
+        folder.finish("interrupted")
+        raise
+    except BaseException as err:
+        folder.finish("failed", f"{type(err).__name__}: {err}")
+        raise
+    folder.finish("completed")
+    return result
+
+
+def _report(comm, result) -> None:
     if comm.rank == 0:
         print("wrote:\n  " + "\n  ".join(str(f) for f in result.files))
-    return 0
 
 
 if __name__ == "__main__":
