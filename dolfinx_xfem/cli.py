@@ -240,13 +240,23 @@ def _template(args, comm, agreement: _Agreement) -> None:
 
 
 def _run(args, comm, agreement: _Agreement) -> None:
-    from dolfinx_xfem import bead, meshes
+    from dolfinx_xfem import meshes
     from dolfinx_xfem.logging_utils import configure_logging
-    from dolfinx_xfem.parameters import read_text
 
     configure_logging(comm, logging.WARNING if args.quiet else logging.INFO)
+    limit = meshes.MAX_BEAD_CELLS
     if args.max_cells is not None:
-        meshes.MAX_BEAD_CELLS = args.max_cells
+        meshes.MAX_BEAD_CELLS = args.max_cells  # for this command only
+    try:
+        _run_or_resume(args, comm, agreement)
+    finally:
+        meshes.MAX_BEAD_CELLS = limit
+
+
+def _run_or_resume(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem import bead, meshes
+    from dolfinx_xfem.parameters import read_text
+
     progress = not args.no_progress
     if args.resume is not None:
         resume = getattr(bead, "resume_bead_study", None)
