@@ -263,7 +263,13 @@ def _run_or_resume(args, comm, agreement: _Agreement) -> None:
         if resume is None:
             raise _Stop(EXIT_USAGE, "dolfinx-xfem: error: --resume is not available in this "
                                     "version of dolfinx_xfem")
-        _report(comm, resume(args.resume, comm, progress=progress))
+        try:
+            result = resume(args.resume, comm, progress=progress)
+        except ValueError as err:  # name the folder: its study.toml may be what is wrong
+            text = str(err)
+            raise ValueError(text if str(args.resume) in text else f"{args.resume}: {text}"
+                             ) from err
+        _report(comm, result)
         return
     path: pathlib.Path = args.study
     text = agreement.check(read_text, path)
