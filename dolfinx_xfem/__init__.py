@@ -16,8 +16,10 @@ from dolfinx_xfem.swelling import (  # noqa: E402
     locate_point_constraints,
 )
 from dolfinx_xfem.time_stepping import (  # noqa: E402
+    LoopState,
     StepRecord,
     TimeStepping,
+    TimeSteppingError,
     linear_ramp,
     run_time_loop,
 )
@@ -30,6 +32,7 @@ __all__ = [
     "DisplacementConstraint",
     "Environment",
     "GelFields",
+    "LoopState",
     "Material",
     "ParameterError",
     "StepRecord",
@@ -37,6 +40,7 @@ __all__ = [
     "SwellingModel",
     "SwellingProblem",
     "TimeStepping",
+    "TimeSteppingError",
     "__version__",
     "linear_ramp",
     "locate_point_constraints",

@@ -43,7 +43,8 @@ from mpi4py import MPI  # noqa: E402
 __all__ = ["BeadCrack", "BeadCracks", "BeadObservables", "BeadResult", "BeadStudy",
            "Discretisation", "Loading", "OutputOptions", "bead_study_to_toml",
            "CrackProfileWriter", "create_bead_growth", "create_bead_problem", "load_bead_study",
-           "radial_crack", "run_bead_study", "shortened_study"]
+           "radial_crack", "resume_bead_study", "run_bead_study",
+           "shortened_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -83,7 +84,11 @@ class OutputOptions:
     directory: str = "results/bead"
     """Output folder (created)."""
     vtx: bool = True
-    """Write VTX (ParaView) files of the fields every step."""
+    """Write VTX (ParaView) files of the fields (see vtx_every)."""
+    vtx_every: int = 10
+    """Write VTX every this many accepted steps; 0: at the picture times and the end only."""
+    checkpoint_every: int = 20
+    """Write checkpoint.h5 every this many accepted steps (and at the end); 0: at the end only."""
     pictures: bool = True
     """Render PNG pictures and the history plot."""
     picture_times: list[float] = dataclasses.field(default_factory=lambda: [1.0])
@@ -93,6 +98,8 @@ class OutputOptions:
         if not isinstance(self.directory, str) or not self.directory.strip():
             raise ParameterError(f"OutputOptions.directory must name a folder, got "
                                  f"{self.directory!r}")
+        check_fields(self, {"vtx_every": {"low": 0, "low_open": False},
+                            "checkpoint_every": {"low": 0, "low_open": False}})
         for i, t in enumerate(self.picture_times):
             if (not isinstance(t, int | float) or isinstance(t, bool) or not t >= 0.0
                     or t == float("inf")):
@@ -444,13 +451,19 @@ class _InitialRecord:
 
 
 def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = True,
-                   petsc_options: dict | None = None, observers=()) -> BeadResult:
+                   petsc_options: dict | None = None, observers=(), overwrite: bool = False,
+                   study_text: str | None = None) -> BeadResult:
     """Run the bead to swelling equilibrium (or ``study.time.end_time``), writing as it goes.
 
-    Writes ``history.csv`` (a row per step), VTX files (``displacement.bp``,
+    Writes into ``output.directory`` (:class:`~dolfinx_xfem.run_folder.RunFolder`: a folder
+    that holds another run's results is refused unless ``overwrite``) ``study.toml``,
+    ``provenance.json``, ``history.csv`` (a row per step), VTX files every
+    ``output.vtx_every`` steps, at the picture times and at the end (``displacement.bp``,
     ``chemical_potential.bp``, ``stress.bp``; with cracks ``cracked_bead.bp`` on the split
-    mesh, a new file for each crack state), pictures at ``output.picture_times`` and at the end
-    and, with cracks, ``profiles.csv`` (opening, μ_d and κ along the cracks at those times).
+    mesh, a new file for each crack state), pictures at ``output.picture_times`` and at the end,
+    ``checkpoint.h5`` every ``output.checkpoint_every`` steps and at the end (for
+    :func:`resume_bead_study`) and, with cracks, ``profiles.csv`` (opening, μ_d and κ along the
+    cracks at those times) and ``crack_lengths.csv``; with growth ``events.csv``.
 
     Args:
         study: the study.
@@ -458,77 +471,196 @@ def run_bead_study(study: BeadStudy, comm=MPI.COMM_WORLD, *, progress: bool = Tr
         progress: show a progress bar.
         petsc_options: SNES/KSP options added to the defaults.
         observers: further callables of the step record (after the study's own).
+        overwrite: replace the results of an earlier run in the folder.
+        study_text: the study file's text for ``study.toml`` (default: the study as TOML).
     """
+    from dolfinx_xfem.run_folder import RunFolder
+
+    folder = RunFolder.create(study.output.directory, comm, overwrite=overwrite,
+                              study_text=study_text or bead_study_to_toml(study))
+    return _run(study, comm, folder, progress, petsc_options, observers, resume=False)
+
+
+def resume_bead_study(directory: str | pathlib.Path, comm=MPI.COMM_WORLD, *,
+                      progress: bool = True, petsc_options: dict | None = None,
+                      observers=()) -> BeadResult:
+    """Continue a run of :func:`run_bead_study` from its last checkpoint, in its folder.
+
+    The study is the folder's ``study.toml``; the run may have stopped anywhere (killed,
+    failed, finished: a finished run goes on to ``end_time`` if that was raised in the study
+    file). The CSV files are cut back to the checkpoint's time and continue from there; VTX
+    output goes to new files (``displacement.part2.bp``, ...: a VTX file cannot be
+    appended to). The number of ranks may differ from the run's.
+
+    Raises:
+        RunFolderError: if the folder is not a run's folder.
+        CheckpointError: if it has no checkpoint, or one of another study.
+    """
+    from dolfinx_xfem.run_folder import RunFolder
+
+    folder = RunFolder.reopen(directory, comm)
+    study = load_bead_study(folder.study_path)
+    study = dataclasses.replace(study, output=dataclasses.replace(
+        study.output, directory=str(folder.path)))
+    return _run(study, comm, folder, progress, petsc_options, observers, resume=True)
+
+
+CHECKPOINT = "checkpoint.h5"
+
+
+def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) -> BeadResult:
+    from dolfinx_xfem.restart import read_run_checkpoint
+    from dolfinx_xfem.time_stepping import TimeSteppingError
+
     start = _time.perf_counter()
-    out = pathlib.Path(study.output.directory)
-    with collective_errors(comm):
-        if comm.rank == 0:
-            out.mkdir(parents=True, exist_ok=True)
-    problem, cell_tags, facet_tags = create_bead_problem(study, comm, petsc_options)
-    cracked = problem.crack_model is not None
-    num_dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
-    logger.info("bead: %d cells, %d dofs, %d crack(s), mu0 = %.6g MPa, on %d rank(s)",
-                problem.mesh.topology.index_map(2).size_global, num_dofs,
-                len(problem.cracks) if cracked else 0, problem.initial_chemical_potential,
-                comm.size)
-    observables = BeadObservables(problem, cell_tags, facet_tags)
-    history = HistoryWriter(out / "history.csv", comm, observables.columns())
-    writers = [history]
-    files = [history.path]
-    vtx = None
-    if study.output.vtx and cracked:
-        vtx = _SplitVTX(problem, out / "cracked_bead.bp")
-        files.append(vtx.filename)
-    elif study.output.vtx:
-        vtx = SwellingVTXOutput(problem, out, extra_scalars={
-            "hoop_effective_stress": observables.hoop_effective,
-            "hoop_total_stress": observables.hoop_total})
-        files += [out / "displacement.bp", out / "chemical_potential.bp", out / "stress.bp"]
-    if vtx is not None:
-        writers.append(vtx)
-    pictures = _PictureTaker(problem, observables, out, study.output.picture_times, study)
-    if study.output.pictures:
-        writers.append(pictures)
-    if cracked:
-        profiles = CrackProfileWriter(problem, out / "profiles.csv", study.output.picture_times)
-        lengths = CrackLengthWriter(problem, out / "crack_lengths.csv")
-        writers += [profiles, lengths]
-        files += [profiles.path, lengths.path]
-    growth = None
-    if study.growth.enabled:
-        growth = create_bead_growth(study, problem, cell_tags, facet_tags)
-        events = CrackEventWriter(out / "events.csv", comm)
-        growth.event_listeners.append(events)
-        files.append(events.path)
-    history(_InitialRecord())
-    if vtx is not None:
-        vtx.write(0.0)
-    load = linear_ramp(problem.initial_chemical_potential,
-                       study.environment.bath_chemical_potential, study.loading.ramp_time)
+    out = folder.path
     try:
-        run_time_loop(problem, load, study.time, [*writers, *observers], progress=progress,
-                      stop_times=study.output.picture_times, crack_growth=growth)
-    finally:
-        history.close()
+        problem, cell_tags, facet_tags = create_bead_problem(study, comm, petsc_options)
+        cracked = problem.crack_model is not None
+        growth = (create_bead_growth(study, problem, cell_tags, facet_tags)
+                  if study.growth.enabled else None)
+        loop_state, extra = None, {}
+        if resume:
+            if not (out / CHECKPOINT).exists():
+                raise xfem.CheckpointError(f"{out} has no {CHECKPOINT}: the run stopped before "
+                                           "its first checkpoint; start it again")
+            loop_state, extra = read_run_checkpoint(out / CHECKPOINT, problem, growth)
+            logger.info("resuming %s at t = %.6g s (step %d) on %d rank(s)", out,
+                        loop_state.time, loop_state.steps, comm.size)
+        until = loop_state.time if resume else None
+        num_dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
+        logger.info("bead: %d cells, %d dofs, %d crack(s), mu0 = %.6g MPa, on %d rank(s)",
+                    problem.mesh.topology.index_map(2).size_global, num_dofs,
+                    len(problem.cracks) if cracked else 0, problem.initial_chemical_potential,
+                    comm.size)
+        observables = BeadObservables(problem, cell_tags, facet_tags)
+        history = HistoryWriter(out / "history.csv", comm, observables.columns(), until=until)
+        writers = [history]
+        files = [history.path]
+        part = extra.get("part", 0) + 1 if resume else 1
+        vtx = None
+        if study.output.vtx and cracked:
+            vtx = _SplitVTX(problem, _part(out / "cracked_bead.bp", part))
+            files.append(vtx.filename)
+        elif study.output.vtx:
+            vtx = SwellingVTXOutput(problem, out, extra_scalars={
+                "hoop_effective_stress": observables.hoop_effective,
+                "hoop_total_stress": observables.hoop_total}, part=part)
+            files += vtx.files
         if vtx is not None:
-            vtx.close()
-    if study.output.pictures:
-        pictures.take(history.rows[-1]["time"])
-        files += pictures.files
+            every_vtx = _Every(vtx, study.output.vtx_every, study.output.picture_times)
+            writers.append(every_vtx)
+        pictures = _PictureTaker(problem, observables, out, study.output.picture_times, study,
+                                 after=until)
+        if study.output.pictures:
+            writers.append(pictures)
         if cracked:
-            g = study.geometry
-            pattern = plot_crack_pattern(
-                problem.cut.cracks, out / "crack_pattern.png", outer_radius=g.outer_radius,
-                radii=(g.core_radius, g.inner_radius), comm=comm,
-                title=f"cracks at t = {history.rows[-1]['time']:.3g} s")
-            files += [pattern] if pattern is not None else []
-        with collective_errors(comm):
-            if comm.rank == 0:
-                files.append(plot_bead_history(history.rows, out / "bead_history.png",
-                                               cracked))
+            profiles = CrackProfileWriter(problem, out / "profiles.csv",
+                                          study.output.picture_times, until=until)
+            lengths = CrackLengthWriter(problem, out / "crack_lengths.csv", until=until)
+            writers += [profiles, lengths]
+            files += [profiles.path, lengths.path]
+        if growth is not None:
+            events = CrackEventWriter(out / "events.csv", comm, until=until)
+            growth.event_listeners.append(events)
+            files.append(events.path)
+        if not resume:
+            history(_InitialRecord())
+        if vtx is not None:
+            vtx.write(until or 0.0)
+        load = linear_ramp(problem.initial_chemical_potential,
+                           study.environment.bath_chemical_potential, study.loading.ramp_time)
+        checkpoints = _Checkpoints(out / CHECKPOINT, problem, growth, study.output.checkpoint_every,
+                                   {"part": part})
+        try:
+            run_time_loop(problem, load, study.time, [*writers, *observers], progress=progress,
+                          stop_times=study.output.picture_times, crack_growth=growth,
+                          start=loop_state, checkpoint=checkpoints)
+            if vtx is not None and every_vtx.last != history.rows[-1]["time"]:
+                vtx.write(history.rows[-1]["time"])
+        except TimeSteppingError:
+            checkpoints.final()  # the last accepted state, to resume with other settings
+            raise
+        finally:
+            history.close()
+            if vtx is not None:
+                vtx.close()
+        checkpoints.final()
+        files.append(out / CHECKPOINT)
+        end_time = history.rows[-1]["time"]
+        if study.output.pictures:
+            pictures.take(end_time)
+            files += pictures.files
+            if cracked:
+                g = study.geometry
+                pattern = plot_crack_pattern(
+                    problem.cut.cracks, out / "crack_pattern.png", outer_radius=g.outer_radius,
+                    radii=(g.core_radius, g.inner_radius), comm=comm,
+                    title=f"cracks at t = {end_time:.3g} s")
+                files += [pattern] if pattern is not None else []
+            with collective_errors(comm):
+                if comm.rank == 0:
+                    files.append(plot_bead_history(history.rows, out / "bead_history.png",
+                                                   cracked))
+    except KeyboardInterrupt:
+        folder.finish("interrupted", "KeyboardInterrupt")
+        raise
+    except TimeSteppingError as err:
+        folder.finish("failed", str(err))
+        raise
+    except Exception as err:
+        folder.finish("failed", f"{type(err).__name__}: {err}")
+        raise
     wall = _time.perf_counter() - start
+    folder.finish("completed", f"t = {end_time:.6g} s after {wall:.1f} s")
     logger.info("bead run finished in %.1f s; results in %s", wall, out)
     return BeadResult(history.rows, files, wall, problem, growth)
+
+
+def _part(path: pathlib.Path, part: int) -> pathlib.Path:
+    """The file of the ``part``-th start of a run (the first keeps the plain name)."""
+    return path if part == 1 else path.with_name(f"{path.stem}.part{part}{path.suffix}")
+
+
+class _Every:
+    """Calls ``write(time)`` of an output every ``every`` steps and at the given times."""
+
+    def __init__(self, output, every: int, times):
+        self.output, self.every, self.times = output, every, sorted(times)
+        self.last = None
+        """The time last written."""
+
+    def __call__(self, record) -> None:
+        at_time = any(abs(record.time - t) <= 1e-9 * max(1.0, t) for t in self.times)
+        if at_time or (self.every > 0 and (record.index + 1) % self.every == 0):
+            self.output.write(record.time)
+            self.last = record.time
+
+
+class _Checkpoints:
+    """Writes the run's checkpoint every ``every`` accepted steps (0: only at the end)."""
+
+    def __init__(self, path, problem, growth, every: int, extra: dict):
+        self.path, self.problem, self.growth = path, problem, growth
+        self.every, self.extra, self.state = every, extra, None
+
+    def __call__(self, state) -> None:
+        from dolfinx_xfem.restart import write_run_checkpoint
+
+        self.state = state
+        if self.every > 0 and state.steps % self.every == 0:
+            with dolfinx.common.Timer("~Bead: checkpoint"):
+                write_run_checkpoint(self.path, self.problem, state, self.growth, self.extra)
+
+    def final(self) -> None:
+        """The checkpoint of the last accepted step (unless it has been written)."""
+        from dolfinx_xfem.restart import write_run_checkpoint
+
+        if self.state is not None and not (self.every > 0 and self.state.steps % self.every
+                                           == 0):
+            with dolfinx.common.Timer("~Bead: checkpoint"):
+                write_run_checkpoint(self.path, self.problem, self.state, self.growth,
+                                     self.extra)
 
 
 class _SplitVTX:
@@ -569,12 +701,13 @@ class CrackProfileWriter:
     rank 0 as they are computed. :attr:`profiles` keeps them by time, sorted by radius.
     """
 
-    def __init__(self, problem, path: pathlib.Path, times):
+    def __init__(self, problem, path: pathlib.Path, times, until: float | None = None):
         self.problem, self.path, self.times = problem, pathlib.Path(path), sorted(times)
         self.profiles: dict[float, dict] = {}
+        """The profiles written by this run (since the resume)."""
         self._csv = CsvRows(self.path, problem.mesh.comm, [
             "time", "crack", "x", "y", "radius", "opening", "crack_potential",
-            "largest_opening"])
+            "largest_opening"], until=until)
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""
@@ -601,10 +734,10 @@ class _PictureTaker:
     shell's strength marked (:func:`~dolfinx_xfem.bead_pictures.render_cracked_bead`).
     """
 
-    def __init__(self, problem, observables, directory, times, study):
+    def __init__(self, problem, observables, directory, times, study, after=None):
         self.problem, self.observables, self.directory = problem, observables, directory
         self.study = study
-        self.pending = sorted(times)
+        self.pending = sorted(t for t in times if after is None or t > after * (1 + 1e-9))
         self.files: list[pathlib.Path] = []
 
     def __call__(self, record) -> None:

@@ -121,6 +121,20 @@ class GelCrackGrowth:
         self.event_listeners: list = []
         """Called with (time, event) for every event (e.g. :class:`CrackEventWriter`)."""
 
+    def state(self) -> dict:
+        """What a restart needs (JSON-serialisable): arrested tips, the cap, the events."""
+        return {"arrested": self.growth.arrested, "step_cap": self.step_cap,
+                "max_ratio": self.max_ratio,
+                "events": [[t, dataclasses.asdict(e)] for t, e in self.events]}
+
+    def restore(self, state: dict) -> None:
+        """Continue from a :meth:`state` (the cracks themselves are the problem's)."""
+        self.growth.arrested = state["arrested"]
+        self.step_cap, self.max_ratio = float(state["step_cap"]), float(state["max_ratio"])
+        self.events = [(t, xfem.CrackEvent(**{**e, "position": tuple(e["position"]),
+                                              "new_tip": tuple(e["new_tip"])}))
+                       for t, e in state["events"]]
+
     def check(self, time: float) -> bool:
         """Check the current (converged, not yet accepted) state; move to new cracks if due.
 
@@ -157,10 +171,11 @@ class CrackEventWriter:
     [degrees]), traction t* and strength τ_ult [MPa].
     """
 
-    def __init__(self, path: pathlib.Path, comm):
+    def __init__(self, path: pathlib.Path, comm, until: float | None = None):
         self.path = pathlib.Path(path)
         self._csv = CsvRows(self.path, comm, ["time", "crack", "kind", "x", "y", "new_x",
-                                              "new_y", "angle", "traction", "strength"])
+                                              "new_y", "angle", "traction", "strength"],
+                            until=until)
 
     def __call__(self, time: float, event: xfem.CrackEvent) -> None:
         """Append the event's row."""
@@ -175,10 +190,12 @@ class CrackLengthWriter:
     Rows: time [s], crack, length [mm]; :attr:`rows` keeps them.
     """
 
-    def __init__(self, problem, path: pathlib.Path):
+    def __init__(self, problem, path: pathlib.Path, until: float | None = None):
         self.problem, self.path = problem, pathlib.Path(path)
-        self.rows: list[tuple[float, str, float]] = []
-        self._csv = CsvRows(self.path, problem.mesh.comm, ["time", "crack", "length"])
+        self._csv = CsvRows(self.path, problem.mesh.comm, ["time", "crack", "length"],
+                            until=until)
+        self.rows: list[tuple[float, str, float]] = [
+            (float(t), name, float(length)) for t, name, length in self._csv.kept]
 
     def __call__(self, record) -> None:
         """Append the lengths after an accepted step (collective)."""

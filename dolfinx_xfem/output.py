@@ -10,6 +10,7 @@ from dolfinx_xfem._dolfinx import collapse, import_dolfinx
 from dolfinx_xfem.xfem.parallel import collective_errors
 
 import csv
+import os
 import pathlib
 from collections.abc import Callable, Mapping
 
@@ -18,18 +19,46 @@ import ufl
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput"]
+__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "resume_csv"]
+
+
+def resume_csv(path: str | pathlib.Path, comm, until: float) -> list[list[str]]:
+    """Cut a CSV file back to the rows up to time ``until`` (first column); they are returned.
+
+    For a run resumed from a checkpoint at ``until``: rows written after it go (the resumed
+    run writes them again). The file is replaced atomically; the header is kept. Collective:
+    every rank gets the kept rows (header first); an I/O error is raised on every rank.
+    """
+    path = pathlib.Path(path)
+    kept = None
+    with collective_errors(comm):
+        if comm.rank == 0:
+            with open(path, newline="") as f:
+                rows = list(csv.reader(f))
+            kept = rows[:1] + [r for r in rows[1:]
+                               if r and float(r[0]) <= until + 1e-12 * max(1.0, abs(until))]
+            temporary = path.with_name(path.name + ".tmp")
+            with open(temporary, "w", newline="") as f:
+                csv.writer(f).writerows(kept)
+            os.replace(temporary, path)
+    return comm.bcast(kept, root=0)
 
 
 class CsvRows:
     """A CSV file written on rank 0: its header when made, rows appended as they come.
 
-    Collective: an I/O error on rank 0 is raised on every rank.
+    With ``until`` (a resumed run) the existing file is cut back to that time
+    (:func:`resume_csv`) and continued; :attr:`kept` holds its rows. Collective: an I/O error
+    on rank 0 is raised on every rank.
     """
 
-    def __init__(self, path: str | pathlib.Path, comm, header):
+    def __init__(self, path: str | pathlib.Path, comm, header, until: float | None = None):
         self.path, self.comm = pathlib.Path(path), comm
-        self._write("w", [header])
+        self.kept: list[list[str]] = []
+        if until is None:
+            self._write("w", [header])
+        else:
+            self.kept = resume_csv(self.path, comm, until)[1:]
 
     def append(self, rows) -> None:
         """Append rows (sequences of values; only rank 0's are written)."""
@@ -52,18 +81,29 @@ class HistoryWriter:
             is called on every rank (they may be collective, e.g. integrals).
     """
 
-    def __init__(self, path: str | pathlib.Path, comm, columns: Mapping[str, Callable]):
+    def __init__(self, path: str | pathlib.Path, comm, columns: Mapping[str, Callable],
+                 until: float | None = None):
         self.path = pathlib.Path(path)
         self.comm = comm
         self.columns = dict(columns)
         self.rows: list[dict] = []
+        """The rows (on every rank), those of the file kept on resuming first."""
         self._file = None
+        if until is not None:
+            kept = resume_csv(self.path, comm, until)
+            if kept[0] != list(self.columns):
+                raise ValueError(f"{self.path}: its columns {kept[0]} are not this run's "
+                                 f"{list(self.columns)}")
+            self.rows = [{k: float(v) for k, v in zip(kept[0], r, strict=True)}
+                         for r in kept[1:]]
         with collective_errors(comm):  # an I/O error on rank 0 is raised on every rank
             if comm.rank == 0:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                self._file = open(self.path, "w", newline="")  # noqa: SIM115 (see close())
+                self._file = open(self.path, "w" if until is None else "a",  # noqa: SIM115
+                                  newline="")
                 self._writer = csv.DictWriter(self._file, fieldnames=list(self.columns))
-                self._writer.writeheader()
+                if until is None:
+                    self._writer.writeheader()
                 self._file.flush()
 
     def __call__(self, record) -> None:
@@ -83,7 +123,7 @@ class HistoryWriter:
 
 
 class SwellingVTXOutput:
-    """VTX files of u, μ, J, σ_e, σ_tot (and extra scalar fields), one time point per step.
+    """VTX files of u, μ, J, σ_e, σ_tot (and extra scalar fields), a time point per write.
 
     Writes ``displacement.bp`` (u, degree of the displacement space), ``chemical_potential.bp``
     (μ) and ``stress.bp`` (J, σ_e, σ_tot and the ``extra_scalars``, discontinuous P1).
@@ -95,7 +135,7 @@ class SwellingVTXOutput:
     """
 
     def __init__(self, problem, directory: str | pathlib.Path,
-                 extra_scalars: Mapping[str, ufl.core.expr.Expr] | None = None):
+                 extra_scalars: Mapping[str, ufl.core.expr.Expr] | None = None, part: int = 1):
         directory = pathlib.Path(directory)
         with collective_errors(problem.mesh.comm):
             if problem.mesh.comm.rank == 0:
@@ -119,10 +159,14 @@ class SwellingVTXOutput:
             f = fem.Function(space, name=name)
             points = space.element.interpolation_points
             self.derived.append((f, fem.Expression(expr, points)))
+        suffix = ".bp" if part == 1 else f".part{part}.bp"
+        self.files = [directory / f"{name}{suffix}" for name in
+                      ("displacement", "chemical_potential", "stress")]
+        """The files written (names of the ``part``-th start of a resumed run end .partN.bp)."""
         self.writers = [
-            dolfinx.io.VTXWriter(mesh.comm, directory / "displacement.bp", [self.u]),
-            dolfinx.io.VTXWriter(mesh.comm, directory / "chemical_potential.bp", [self.mu]),
-            dolfinx.io.VTXWriter(mesh.comm, directory / "stress.bp", [f for f, _ in self.derived]),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[0], [self.u]),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[1], [self.mu]),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[2], [f for f, _ in self.derived]),
         ]
 
     def update(self) -> None:

@@ -667,7 +667,14 @@ class SwellingProblem:
         self.dt.value = dt
         if guess == "accepted":
             self.w.x.array[:] = self.w_n.x.array
-        self.problem.solve()
+        try:
+            self.problem.solve()
+        except PETSc.Error as err:  # e.g. a failed factorisation: a failed step, not an escape
+            logger.info("PETSc error in the step (dt = %.3g s): %s", dt, err)
+            self.w.x.array[:] = self.w_n.x.array
+            iterations = self.snes.getIterationNumber()
+            return StepResult(False, int(iterations), f"PETSC_ERROR {err.ierr}", -np.inf,
+                              np.zeros(0))
         reason = self.snes.getConvergedReason()
         iterations = self.snes.getIterationNumber()
         history = np.array(self.snes.getConvergenceHistory()[0][: iterations + 1])
@@ -693,3 +700,25 @@ class SwellingProblem:
     def reject(self) -> None:
         """Go back to the last accepted state."""
         self.w.x.array[:] = self.w_n.x.array
+
+    def save_state(self) -> dict:
+        """A copy of everything a step changes (for :meth:`restore_state`; same crack state)."""
+        state = {"w": self.w.x.array.copy(), "w_n": self.w_n.x.array.copy(),
+                 "fluid_uptake": self.fluid_uptake}
+        if self.crack_model is not None:
+            state["largest_opening"] = self.opening_history.values.copy()
+        return state
+
+    def restore_state(self, state: dict) -> None:
+        """Go back to a state of :meth:`save_state` (the cracks must not have changed since)."""
+        self.w.x.array[:] = state["w"]
+        self.w_n.x.array[:] = state["w_n"]
+        self.fluid_uptake = state["fluid_uptake"]
+        if self.crack_model is not None:
+            self.opening_history.values[:] = state["largest_opening"]
+            self.opening_history.sync()
+
+    @property
+    def owned_chemical_potential_dofs(self) -> np.ndarray:
+        """The owned dofs of μ in :attr:`W` (the order of :meth:`chemical_potential_values`)."""
+        return self._owned_mu_dofs

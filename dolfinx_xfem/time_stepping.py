@@ -1,17 +1,31 @@
 """Adaptive backward-Euler time loop: retry failed steps, grow easy ones, stop at equilibrium.
 
-A step is accepted only if SNES converged and J > n_s0 everywhere (see
-:attr:`dolfinx_xfem.swelling.StepResult.accepted`); otherwise the state goes back to the last
-accepted one and the step is retried with Δt × ``cutback``.
+A step is accepted only if Newton converged by a test on the residual (SNES reason
+``CONVERGED_FNORM_ABS`` or ``CONVERGED_FNORM_RELATIVE``: ``ksponly`` or a step-length test do
+not count), J > n_s0 everywhere (see :attr:`dolfinx_xfem.swelling.StepResult.accepted`) and
+its time error is within tolerance; otherwise the state goes back to the last accepted one and
+the step is retried with Δt × ``cutback`` (× the error factor after a too inaccurate step). A
+PETSc error in a step (e.g. a failed MUMPS factorisation) is a failed step.
 
 With crack growth (``crack_growth``), a converged step is checked for growth and nucleation
 before it is accepted; if the cracks change, it is solved again (docs/model.md, "Crack growth").
 
 Δt follows the local time error of backward Euler, estimated from the chemical potential:
 e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_pred the linear extrapolation of
-the two previous steps. A step with e > 2 × ``error_tolerance`` is retried smaller; otherwise
-the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does not grow after a step that
-needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
+the two previous steps. Where there is no previous rate (the first step, the first after the
+end of the ramp, after the cracks changed) the step is done again as two half steps and
+e ≈ 2 max|μ_Δt − μ_Δt/2,Δt/2| / |μ₀ − μ_ex| (step doubling: backward Euler's local error is
+C Δt², two halves make C Δt²/2). A step with e > 2 × ``error_tolerance`` is retried smaller;
+otherwise the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does not grow after a
+step that needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
+
+The loop gives up with a :class:`TimeSteppingError` that says where it stuck when a step below
+``min_step`` fails, after ``max_rejections`` rejections in a row, or when it stagnates:
+``stagnation_window`` attempts in a row with Δt < ``stagnation_fraction`` × ``initial_step``
+(the step the problem was meant to start with: a crawl a hundred times below it is stuck).
+
+The loop's state (:class:`LoopState`) is passed to a ``checkpoint`` callable after every
+accepted step; a loop started from such a state continues as if it had not stopped.
 """
 
 from __future__ import annotations
@@ -25,7 +39,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["StepRecord", "TimeStepping", "linear_ramp", "run_time_loop"]
+__all__ = ["LoopState", "StepRecord", "TimeStepping", "TimeSteppingError", "linear_ramp",
+           "run_time_loop"]
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +67,12 @@ class TimeStepping:
     """Stop once the load is held and max|μ − μ_ex| <= this × |μ₀ − μ_ex| [-]; 0 never stops."""
     error_tolerance: float = 2e-3
     """Target local time error per step, relative to |μ₀ − μ_ex| [-]; 0 switches control off."""
+    max_rejections: int = 20
+    """Give up after this many rejected attempts in a row."""
+    stagnation_window: int = 50
+    """Give up when this many attempts in a row use dt < stagnation_fraction × initial_step."""
+    stagnation_fraction: float = 1e-2
+    """Steps this much smaller than initial_step count towards stagnation [-]."""
 
     def __post_init__(self):
         check_fields(self, {
@@ -64,10 +85,17 @@ class TimeStepping:
             "easy_iterations": {"low": 1, "low_open": False},
             "equilibrium_tolerance": {"low": 0.0, "low_open": False},
             "error_tolerance": {"low": 0.0, "low_open": False},
+            "max_rejections": {"low": 1, "low_open": False},
+            "stagnation_window": {"low": 2, "low_open": False},
+            "stagnation_fraction": {"low": 0.0, "high": 1.0},
         })
         if not self.min_step <= self.initial_step <= self.max_step:
             raise ValueError("TimeStepping needs min_step <= initial_step <= max_step, got "
                              f"{self.min_step}, {self.initial_step}, {self.max_step}")
+
+
+class TimeSteppingError(RuntimeError):
+    """The time loop cannot go on: the message says where it stuck and what to try."""
 
 
 def linear_ramp(start: float, end: float, duration: float) -> Callable[[float], float]:
@@ -98,10 +126,32 @@ class StepRecord:
     attempts: int
 
 
+@dataclasses.dataclass
+class LoopState:
+    """Where the time loop is, after an accepted step: enough to continue it exactly.
+
+    ``rate`` is dμ/dt of the last step at the owned μ dofs (None where no rate is known), the
+    time-error estimate's predictor; ``tiny_attempts`` the attempts in a row so far with a
+    step below the stagnation threshold.
+    """
+
+    time: float = 0.0
+    next_step: float = 0.0
+    steps: int = 0
+    rate: np.ndarray | None = None
+    previous_step: float | None = None
+    tiny_attempts: int = 0
+
+
+_RESIDUAL_TESTS = ("CONVERGED_FNORM_ABS", "CONVERGED_FNORM_RELATIVE")
+"""SNES reasons of a convergence test that looked at the residual."""
+
+
 def run_time_loop(problem, load: Callable[[float], float], stepping: TimeStepping,
                   observers: Sequence[Callable[[StepRecord], None]] = (),
                   progress: bool = True, stop_times: Sequence[float] = (),
-                  crack_growth=None) -> list[StepRecord]:
+                  crack_growth=None, start: LoopState | None = None,
+                  checkpoint: Callable[[LoopState], None] | None = None) -> list[StepRecord]:
     """Advance ``problem`` (a :class:`~dolfinx_xfem.swelling.SwellingProblem`) in time.
 
     Args:
@@ -117,21 +167,28 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             step (from the last accepted state) is solved again, Newton starting from the
             solution on the old cracks (at most ``max_rounds`` times), and Δt never exceeds
             its ``step_cap``.
+        start: continue from this state (the problem restored to it), e.g. from a checkpoint.
+        checkpoint: called with the loop's state after every accepted step (after the
+            observers).
 
     Returns:
-        The accepted steps.
+        The steps accepted in this call.
 
     Raises:
-        RuntimeError: if a step fails at Δt below ``stepping.min_step``.
+        TimeSteppingError: if a step fails below ``stepping.min_step``, after
+            ``stepping.max_rejections`` rejections in a row, or when the loop stagnates.
     """
     comm = problem.mesh.comm
     hold_time = getattr(load, "hold_time", 0.0)
     landings = sorted({hold_time, *stop_times})
     bath = problem.environment.bath_chemical_potential
     load_scale = abs(problem.initial_chemical_potential - bath)
-    bar = _progress_bar(stepping.end_time, progress and comm.rank == 0)
-    estimator = _TimeErrorEstimator(problem, load_scale)
-    t, dt, records, attempts, rounds = 0.0, stepping.initial_step, [], 0, 0
+    state = start if start is not None else LoopState(next_step=stepping.initial_step)
+    t, dt = state.time, state.next_step
+    estimator = _TimeErrorEstimator(problem, load_scale, state.rate, state.previous_step)
+    bar = _progress_bar(stepping.end_time, progress and comm.rank == 0, t)
+    records, attempts, rounds, rejections = [], 0, 0, 0
+    tiny = state.tiny_attempts
     resolve = False
     try:
         while t < stepping.end_time * (1 - 1e-12):
@@ -140,16 +197,28 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                 if t * (1 + 1e-12) < landing < t + dt_try * (1 + 1e-9):
                     dt_try = landing - t
                     break
+            tiny = tiny + 1 if dt_try < stepping.stagnation_fraction * stepping.initial_step \
+                else 0
+            if tiny >= stepping.stagnation_window and t + dt_try < stepping.end_time:
+                raise TimeSteppingError(
+                    f"no progress: {tiny} attempts in a row with dt < "
+                    f"{stepping.stagnation_fraction:g} x initial_step at t = {t:.6g} s (dt now "
+                    f"{dt_try:.3g} s); Newton is struggling there: check snes_max_it and the "
+                    "solver options, or try a slower ramp")
             problem.boundary_chemical_potential.value = load(t + dt_try)
-            result = (problem.solve_step(dt_try, guess="current") if resolve
-                      else problem.solve_step(dt_try))
+            result = _solve(problem, dt_try, "current" if resolve else "accepted")
             resolve = False
             attempts += 1
-            error = estimator.estimate(dt_try) if result.accepted else np.nan
+            error = np.nan
+            if result.accepted and stepping.error_tolerance > 0 and rounds == 0:
+                error = estimator.estimate(dt_try)
+                if not np.isfinite(error):
+                    error = _doubling_error(problem, load, t, dt_try, load_scale)
             factor = _error_factor(error, stepping)
             too_inaccurate = result.accepted and error > 2 * stepping.error_tolerance > 0
             if not result.accepted or too_inaccurate:
                 problem.reject()
+                rejections += 1
                 if too_inaccurate:
                     why, dt = f"time error {error:.2g} > 2 x {stepping.error_tolerance:g}", (
                         dt_try * factor)
@@ -160,9 +229,17 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                 logger.info("t = %.6g s: step dt = %.3g s rejected (%s, %d Newton its); retrying "
                             "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations, dt)
                 if dt < stepping.min_step:
-                    raise RuntimeError(f"time step fell below min_step = {stepping.min_step} s at "
-                                       f"t = {t} s ({why})")
+                    raise TimeSteppingError(
+                        f"time step fell below min_step = {stepping.min_step} s at t = {t} s "
+                        f"({why}); try a smaller initial_step or max_step, a slower ramp, or "
+                        "a looser snes_rtol")
+                if rejections >= stepping.max_rejections:
+                    raise TimeSteppingError(
+                        f"{rejections} steps rejected in a row at t = {t} s, the last with "
+                        f"dt = {dt_try:.3g} s ({why}); try a smaller initial_step or max_step "
+                        "or check the solver options")
                 continue
+            rejections = 0
             if crack_growth is not None:
                 if rounds < crack_growth.max_rounds and crack_growth.check(t + dt_try):
                     # the same step on the new cracks, from the solution on the old ones
@@ -179,8 +256,8 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             estimator.accept(dt_try, kink=rounds > 0 or abs(t + dt_try - hold_time)
                              < 1e-12 * (1 + t))
             t += dt_try
-            record = StepRecord(len(records), t, dt_try, result.iterations, result.reason,
-                                attempts)
+            record = StepRecord(state.steps + len(records), t, dt_try, result.iterations,
+                                result.reason, attempts)
             attempts = rounds = 0
             records.append(record)
             final = result.residual_history[-1] if len(result.residual_history) else np.nan
@@ -195,6 +272,9 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             dt = min(dt, stepping.max_step)
             if crack_growth is not None:
                 dt = min(dt, crack_growth.step_cap)
+            if checkpoint is not None:
+                checkpoint(LoopState(t, dt, record.index + 1, estimator.rate,
+                                     estimator.dt_prev, tiny))
             if t >= hold_time and stepping.equilibrium_tolerance > 0:
                 distance = problem.max_chemical_potential_distance(bath)
                 if distance <= stepping.equilibrium_tolerance * load_scale:
@@ -204,6 +284,40 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     finally:
         bar.close()
     return records
+
+
+def _solve(problem, dt: float, guess: str):
+    """One attempt; only a convergence test on the residual counts as converged."""
+    result = problem.solve_step(dt, guess=guess) if guess == "current" else (
+        problem.solve_step(dt))
+    if result.converged and result.reason not in _RESIDUAL_TESTS:
+        return dataclasses.replace(
+            result, converged=False,
+            reason=f"{result.reason}: Newton stopped without a test on the residual (use "
+                   "snes_type newtonls with snes_rtol/snes_atol)")
+    return result
+
+
+def _doubling_error(problem, load, t: float, dt: float, scale: float) -> float:
+    """Time error of a converged step without a previous rate, by two half steps.
+
+    The problem is left as it was: the full step's solution, not yet accepted.
+    """
+    full = problem.save_state()
+    mu_full = problem.chemical_potential_values()
+    error = np.inf
+    problem.boundary_chemical_potential.value = load(t + 0.5 * dt)
+    if _solve(problem, 0.5 * dt, "accepted").accepted:
+        problem.accept()
+        problem.boundary_chemical_potential.value = load(t + dt)
+        if _solve(problem, 0.5 * dt, "accepted").accepted:
+            mu_half = problem.chemical_potential_values()
+            local = float(np.max(np.abs(mu_full - mu_half))) if mu_half.size else 0.0
+            error = 2 * problem.mesh.comm.allreduce(local, op=MPI.MAX) / (scale or 1.0)
+    problem.restore_state(full)
+    problem.boundary_chemical_potential.value = load(t + dt)
+    problem.dt.value = dt
+    return error
 
 
 def _error_factor(error: float, stepping: TimeStepping) -> float:
@@ -220,15 +334,16 @@ class _TimeErrorEstimator:
 
     No estimate is available for the first step, nor for the first step after a kink in the
     load (the end of the ramp) or a change of the cracks, where the solution's rate jumps: a
-    step in which the cracks changed is not estimated, nor is the step after it.
+    step in which the cracks changed is not estimated, nor is the step after it (the loop
+    estimates those by step doubling instead).
     """
 
-    def __init__(self, problem, scale: float):
+    def __init__(self, problem, scale: float, rate=None, dt_prev=None):
         self.problem = problem
         self.scale = scale if scale > 0 else 1.0
         self.current = problem.chemical_potential_values()
-        self.rate = None
-        self.dt_prev = None
+        self.rate = rate
+        self.dt_prev = dt_prev
 
     def estimate(self, dt: float) -> float:
         if self.rate is None:
@@ -257,10 +372,10 @@ class _NoBar:
         pass
 
 
-def _progress_bar(total: float, enabled: bool):
+def _progress_bar(total: float, enabled: bool, initial: float = 0.0):
     if not enabled:
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="s", disable=None, leave=False,
+    return tqdm(total=total, initial=initial, unit="s", disable=None, leave=False,
                 bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")

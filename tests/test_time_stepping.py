@@ -25,22 +25,33 @@ class ScriptedProblem:
     distance_from_bath: float = 1.0
     solution: object = staticmethod(lambda t: np.zeros(1))
     """μ(t) at the nodes that a step to time t produces (the exact solution)."""
+    relaxation_time: float | None = None
+    """If given, a step is backward Euler on dμ/dt = (μ_b − μ)/τ instead (μ_b the load)."""
+    converged_reason: str = "CONVERGED_FNORM_ABS"
 
     def __post_init__(self):
         self.mesh = type("Mesh", (), {"comm": MPI.COMM_SELF})()
         self.environment = dx.Environment()
         self.initial_chemical_potential = -0.35
         self.boundary_chemical_potential = _Constant()
+        self.dt = _Constant()
         self.tried, self.accepted, self.rejected = [], 0, 0
-        self.time, self.mu = 0.0, self.solution(0.0)
+        self.time = 0.0
+        self.mu = (self.solution(0.0) if self.relaxation_time is None
+                   else np.array([self.initial_chemical_potential]))
         self._last_accepted = self.mu
 
     def solve_step(self, dt):
         self.tried.append(dt)
-        self.mu, self._trial_time = self.solution(self.time + dt), self.time + dt
+        self._trial_time = self.time + dt
+        if self.relaxation_time is None:
+            self.mu = self.solution(self.time + dt)
+        else:
+            r = dt / self.relaxation_time
+            self.mu = (self._last_accepted + r * self.boundary_chemical_potential.value) / (1 + r)
         converged = dt <= self.max_converging_dt
         margin = 0.1 if dt <= self.max_fluid_keeping_dt else -0.01
-        reason = "CONVERGED_FNORM_ABS" if converged else "DIVERGED_MAX_IT"
+        reason = self.converged_reason if converged else "DIVERGED_MAX_IT"
         return StepResult(converged, self.iterations, reason, margin, np.zeros(1))
 
     def accept(self):
@@ -50,6 +61,12 @@ class ScriptedProblem:
     def reject(self):
         self.rejected += 1
         self.mu = self._last_accepted
+
+    def save_state(self):
+        return self.time, self.mu, self._last_accepted, self.accepted, self._trial_time
+
+    def restore_state(self, state):
+        self.time, self.mu, self._last_accepted, self.accepted, self._trial_time = state
 
     def chemical_potential_values(self):
         return np.array(self.mu, dtype=float)
@@ -138,3 +155,82 @@ def test_time_error_control_follows_the_solution():
                                lambda t: 0.0, dataclasses.replace(stepping, error_tolerance=0.0),
                                progress=False)
     assert len(without) < len(records)  # control off: growth by Newton effort alone
+
+
+def _backward_euler_local_error(dt, mu_start, tau=1.0, bath=0.0, scale=0.35):
+    """|exact − backward Euler| after one step of dμ/dt = (bath − μ)/τ, relative to scale."""
+    exact = bath + (mu_start - bath) * np.exp(-dt / tau)
+    euler = (mu_start + dt / tau * bath) / (1 + dt / tau)
+    return abs(exact - euler) / scale
+
+
+def test_first_step_of_a_sudden_immersion_is_error_controlled():
+    """Δt = 50 s tried first on a 1 s transient: step doubling cuts it down to the tolerance."""
+    problem = ScriptedProblem(relaxation_time=1.0, iterations=2)
+    tolerance = 2e-3
+    stepping = dx.TimeStepping(end_time=100.0, initial_step=50.0, max_step=50.0,
+                               error_tolerance=tolerance)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    first = records[0]
+    assert first.attempts > 1
+    # the estimate is asymptotically exact; 2 × tolerance is the acceptance bound
+    assert _backward_euler_local_error(first.dt, -0.35) <= 2 * tolerance * 1.5
+    assert first.dt < 0.2
+
+
+def test_kink_after_the_ramp_is_error_controlled():
+    """The first step after the ramp's end has no rate to predict from; it is still checked."""
+    tau, tolerance = 0.1, 1e-3
+    stepping = dx.TimeStepping(end_time=2.0, initial_step=1e-3, max_step=1.0, growth=4.0,
+                               error_tolerance=tolerance)
+    load = dx.linear_ramp(-0.35, 0.0, 1.0)
+    records = dx.run_time_loop(ScriptedProblem(relaxation_time=tau, iterations=2), load,
+                               stepping, progress=False)
+    end = next(k for k, r in enumerate(records) if r.time >= 1.0 - 1e-12)
+    assert records[end].time == pytest.approx(1.0)
+    mu_end = _mu_after(records, end, load, tau)
+    error = _backward_euler_local_error(records[end + 1].dt, mu_end, tau=tau)
+    assert error <= 2 * tolerance * 1.5
+
+
+def test_a_convergence_test_that_did_not_look_at_the_residual_is_not_accepted():
+    problem = ScriptedProblem(converged_reason="CONVERGED_ITS")  # e.g. snes_type ksponly
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.1, min_step=1e-12,
+                               max_rejections=5)
+    with pytest.raises(dx.TimeSteppingError, match="5 steps rejected in a row.*CONVERGED_ITS"):
+        dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert problem.accepted == 0
+
+
+def test_a_crawl_far_below_the_initial_step_stops_with_a_message():
+    problem = ScriptedProblem(max_converging_dt=5e-5)  # like snes_max_it = 1 on the bead
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.01, min_step=1e-9)
+    with pytest.raises(dx.TimeSteppingError, match="no progress: 50 attempts in a row"):
+        dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert problem.accepted > 10  # it was crawling, not failing
+
+
+def test_a_loop_resumed_from_its_state_continues_as_if_it_had_not_stopped():
+    stepping = dx.TimeStepping(end_time=3.0, initial_step=1e-3, max_step=1.0, growth=2.0,
+                               error_tolerance=1e-3)
+    load = dx.linear_ramp(-0.35, 0.0, 1.0)
+    states = []
+    whole = dx.run_time_loop(ScriptedProblem(relaxation_time=0.3, iterations=2), load,
+                             stepping, progress=False, checkpoint=states.append)
+    k = len(states) // 2
+    resumed = ScriptedProblem(relaxation_time=0.3, iterations=2)
+    resumed.time = states[k].time
+    resumed.mu = resumed._last_accepted = np.array([_mu_after(whole, k, load, 0.3)])
+    rest = dx.run_time_loop(resumed, load, stepping, progress=False, start=states[k])
+    assert [r.index for r in rest] == [r.index for r in whole[k + 1:]]
+    assert [(r.time, r.dt) for r in rest] == [(r.time, r.dt) for r in whole[k + 1:]]
+
+
+def _mu_after(records, k, load, tau):
+    """μ after step k, replayed with the same steps (the scripted problem is deterministic)."""
+    problem = ScriptedProblem(relaxation_time=tau, iterations=2)
+    for r in records[: k + 1]:
+        problem.boundary_chemical_potential.value = load(r.time)
+        problem.solve_step(r.dt)
+        problem.accept()
+    return float(problem.mu[0])

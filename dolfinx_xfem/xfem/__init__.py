@@ -12,6 +12,7 @@ A typical set-up reads like dolfinx::
 """
 
 from dolfinx_xfem.xfem.averaging import NonlocalAverage
+from dolfinx_xfem.xfem.checkpoint import Checkpoint, CheckpointError, write_checkpoint
 from dolfinx_xfem.xfem.crack import Crack
 from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, snap_tips_to_edges
 from dolfinx_xfem.xfem.enrichment import Enrichment
@@ -50,6 +51,8 @@ from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_func
 
 __all__ = [
     "GEOMETRIC_TOLERANCE",
+    "Checkpoint",
+    "CheckpointError",
     "CompiledForm",
     "CrackEvent",
     "CrackGrowth",
@@ -83,4 +86,5 @@ __all__ = [
     "plot_crack_paths",
     "segment_distance",
     "snap_tips_to_edges",
+    "write_checkpoint",
 ]

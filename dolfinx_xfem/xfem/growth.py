@@ -263,6 +263,15 @@ class CrackGrowth:
         if np.any(self._candidate_strength <= 0):
             raise ValueError("the strength must be positive at every nucleation site")
 
+    @property
+    def arrested(self) -> list[tuple[str, str]]:
+        """The tips that stopped for good: (crack name, "start" or "end"), sorted."""
+        return sorted(self._arrested)
+
+    @arrested.setter
+    def arrested(self, tips) -> None:
+        self._arrested = {(str(name), str(at)) for name, at in tips}
+
     @staticmethod
     def _cell_values(function, cells: np.ndarray) -> np.ndarray:
         return function.x.array[function.function_space.dofmap.list[cells, 0]]

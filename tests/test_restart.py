@@ -1,0 +1,69 @@
+"""A run killed with SIGKILL and resumed from its checkpoint ends as the uninterrupted run.
+
+The uninterrupted run and the resumed one do the same operations on the same data (the
+checkpoint holds the state to the last bit, the time loop's state included), so on the same
+ranks they agree to round-off; resumed on other ranks, the partition changes only the order of
+sums: 1e-12 relative is far above that (1e-16 per operation, a few hundred steps) and far
+below any physical change (the fields change by more than 1e-6 between steps). Two runs on 2
+ranks differ by that much themselves (measured: 1e-13 in the fields and the time, MUMPS's sums
+in another order). The one exception is the step size dt, the controller's output:
+dt_next = dt · 0.9 √(tol / e) with e = |μ − μ_pred| / scale ≈ tol, so a relative change δ of μ
+changes e by δ / tol and dt by δ / (2 tol): dt is compared to 1e-12 / (2 × error_tolerance).
+"""
+
+import csv
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+from mpi_scripts import HERE, mpiexec, run_json
+
+TOLERANCE = 1e-12
+DT_TOLERANCE = TOLERANCE / (2 * 2e-3)  # the studies' error_tolerance is 2e-3
+
+
+def _run(ranks, *arguments):
+    return subprocess.run([*mpiexec(ranks), sys.executable, str(HERE / "resume_script.py"),
+                           *arguments], capture_output=True, text=True, timeout=600, cwd=HERE)
+
+
+def _history(folder):
+    with open(folder / "history.csv") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+
+
+def _final_state(folder):
+    with h5py.File(folder / "checkpoint.h5", "r") as f:
+        return f["functions/state"][()]
+
+
+def _assert_same_run(a, b):
+    header_a, history_a = _history(a)
+    header_b, history_b = _history(b)
+    assert header_a == header_b
+    assert history_a.shape == history_b.shape
+    scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
+    tolerance = np.where(np.array(header_a) == "dt", DT_TOLERANCE, TOLERANCE)
+    assert np.all(np.abs(history_a - history_b) <= tolerance * scale)
+    state_a, state_b = _final_state(a), _final_state(b)
+    assert np.max(np.abs(state_a - state_b)) <= TOLERANCE * np.max(np.abs(state_a))
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize(("kind", "kill_at", "ranks", "resume_ranks"), [
+    ("plain", 17, 1, 1), ("plain", 17, 2, 1), ("cracked", 10, 2, 2), ("cracked", 10, 1, 2)])
+def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at, ranks,
+                                                        resume_ranks):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    run_json("resume_script.py", ranks, "run", kind, str(whole))
+    result = _run(ranks, "run", kind, str(killed), str(kill_at))
+    assert result.returncode != 0  # killed
+    rows_at_kill = len(_history(killed)[1])
+    assert rows_at_kill == kill_at + 2  # the initial row and steps 0..kill_at were written
+    run_json("resume_script.py", resume_ranks, "resume", str(killed))
+    _assert_same_run(whole, killed)
+    assert (killed / "displacement.part2.bp").exists() or (killed / "cracked_bead.part2.bp"
+                                                           ).exists()
