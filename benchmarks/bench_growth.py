@@ -15,7 +15,6 @@ Run: ``python benchmarks/bench_growth.py [--sizes 0.02 0.01] [--end-time 6]`` (a
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import pathlib
 import subprocess
@@ -30,6 +29,7 @@ def single(size: float, end_time: float) -> dict:
     """One run; the row of figures."""
     import dolfinx_xfem  # noqa: F401  (loads the wheel's MPI first)
     from dolfinx_xfem.bead import load_bead_study, run_bead_study
+    from dolfinx_xfem.output import read_csv
 
     import dataclasses
 
@@ -62,12 +62,10 @@ def single(size: float, end_time: float) -> dict:
         except RuntimeError:  # never timed: no check or no change of the cracks
             spent = 0.0
         timings[name] = getattr(spent, "total_seconds", lambda s=spent: s)()
-    with open(pathlib.Path(out) / "history.csv") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_csv(pathlib.Path(out) / "history.csv")
     reached = float(rows[-1]["time"])
     attempts = sum(int(r["attempts"]) for r in rows[1:])
-    with open(pathlib.Path(out) / "events.csv") as f:
-        events = list(csv.DictReader(f))
+    events = read_csv(pathlib.Path(out) / "events.csv")
     kinds = {k: sum(e["kind"] == k for e in events) for k in ("propagate", "nucleate", "arrest")}
     resolves = len({(e["time"]) for e in events if e["kind"] != "arrest"})
     return {"size": size, "wall": wall, "reached": reached, "steps": len(rows) - 1,

@@ -34,9 +34,9 @@
 from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.output import read_csv
 
 import argparse
-import csv
 import dataclasses
 import pathlib
 
@@ -78,8 +78,7 @@ if comm.rank == 0:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with open(out / "profiles.csv") as f:
-        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    rows = read_csv(out / "profiles.csv")
     fig, (ax_open, ax_mu) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
     for t in sorted({r["time"] for r in rows}):
         at = sorted((r for r in rows if r["time"] == t), key=lambda r: r["radius"])

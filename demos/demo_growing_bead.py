@@ -38,9 +38,9 @@
 from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
+from dolfinx_xfem.output import read_csv
 
 import argparse
-import csv
 import dataclasses
 import pathlib
 
@@ -83,8 +83,7 @@ if comm.rank == 0:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with open(out / "crack_lengths.csv") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_csv(out / "crack_lengths.csv")
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in dict.fromkeys(r["crack"] for r in rows):
         mine = [r for r in rows if r["crack"] == name]

@@ -351,6 +351,16 @@ def hoop_stress(problem, stress):
     return ufl.dot(e_theta, stress * e_theta)
 
 
+HISTORY_UNITS = {
+    "time": "s", "dt": "s", "newton_iterations": "-", "attempts": "-",
+    "boundary_chemical_potential": "MPa", "outer_radius": "mm", "swelling_area": "mm²",
+    "fluid_uptake": "mm²", "min_fluid_fraction": "-", "shell_hoop_effective_stress": "MPa",
+    "shell_hoop_total_stress": "MPa", "max_shell_hoop_effective_stress": "MPa",
+    "crack_length": "mm", "mean_opening": "mm", "crack_fluid_volume": "mm²",
+    "leak_off_rate": "mm²/s"}
+"""The units of the history's columns (areas and volumes per mm of thickness)."""
+
+
 class BeadObservables:
     """Global quantities of the bead's state, compiled once and evaluated after every step.
 
@@ -499,7 +509,11 @@ def resume_bead_study(directory: str | pathlib.Path, comm=MPI.COMM_WORLD, *,
     from dolfinx_xfem.run_folder import RunFolder
 
     folder = RunFolder.reopen(directory, comm)
-    study = load_bead_study(folder.study_path)
+    try:
+        study = load_bead_study(folder.study_path)
+    except ValueError as err:
+        folder.finish("failed", f"{folder.study_path}: {err}")
+        raise
     study = dataclasses.replace(study, output=dataclasses.replace(
         study.output, directory=str(folder.path)))
     return _run(study, comm, folder, progress, petsc_options, observers, resume=True)
@@ -534,9 +548,10 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
                     len(problem.cracks) if cracked else 0, problem.initial_chemical_potential,
                     comm.size)
         observables = BeadObservables(problem, cell_tags, facet_tags)
-        history = HistoryWriter(out / "history.csv", comm, observables.columns(), until=until)
+        history = HistoryWriter(out / "history.csv", comm, observables.columns(), until=until,
+                                units=HISTORY_UNITS)
         writers = [history]
-        files = [history.path]
+        files = [folder.study_path, folder.provenance_path, history.path]
         part = extra.get("part", 0) + 1 if resume else 1
         vtx = None
         if study.output.vtx and cracked:
@@ -706,8 +721,8 @@ class CrackProfileWriter:
         self.profiles: dict[float, dict] = {}
         """The profiles written by this run (since the resume)."""
         self._csv = CsvRows(self.path, problem.mesh.comm, [
-            "time", "crack", "x", "y", "radius", "opening", "crack_potential",
-            "largest_opening"], until=until)
+            "time [s]", "crack", "x [mm]", "y [mm]", "radius [mm]", "opening [mm]",
+            "crack_potential [MPa]", "largest_opening [mm]"], until=until)
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""

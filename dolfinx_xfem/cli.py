@@ -259,16 +259,15 @@ def _run_or_resume(args, comm, agreement: _Agreement) -> None:
 
     progress = not args.no_progress
     if args.resume is not None:
-        resume = getattr(bead, "resume_bead_study", None)
-        if resume is None:
-            raise _Stop(EXIT_USAGE, "dolfinx-xfem: error: --resume is not available in this "
-                                    "version of dolfinx_xfem")
         try:
-            result = resume(args.resume, comm, progress=progress)
+            result = bead.resume_bead_study(args.resume, comm, progress=progress)
         except ValueError as err:  # name the folder: its study.toml may be what is wrong
             text = str(err)
             raise ValueError(text if str(args.resume) in text else f"{args.resume}: {text}"
                              ) from err
+        except (RuntimeError, OSError) as err:
+            code, message = _classify(err)
+            raise _Stop(code, f"{message} (the results so far are in {args.resume})") from err
         _report(comm, result)
         return
     path: pathlib.Path = args.study
@@ -287,36 +286,13 @@ def _run_or_resume(args, comm, agreement: _Agreement) -> None:
 
     study = agreement.check(load)
     try:
-        result = _run_study(bead, study, comm, text, args.overwrite, progress)
+        result = bead.run_bead_study(study, comm, progress=progress, overwrite=args.overwrite,
+                                     study_text=text)
     except (RuntimeError, OSError) as err:
         code, message = _classify(err)
         raise _Stop(code, f"{message} (the results so far are in {study.output.directory})"
                     ) from err
     _report(comm, result)
-
-
-def _run_study(bead, study, comm, text: str, overwrite: bool, progress: bool):
-    """Run the study; its folder is refused or made first (by run_bead_study or here)."""
-    import inspect
-
-    if "study_text" in inspect.signature(bead.run_bead_study).parameters:
-        return bead.run_bead_study(study, comm, progress=progress, overwrite=overwrite,
-                                   study_text=text)
-    # Until run_bead_study makes the run folder itself.
-    from dolfinx_xfem.run_folder import RunFolder
-
-    folder = RunFolder.create(study.output.directory, comm, study_text=text,
-                              overwrite=overwrite)
-    try:
-        result = bead.run_bead_study(study, comm, progress=progress)
-    except KeyboardInterrupt:
-        folder.finish("interrupted")
-        raise
-    except BaseException as err:
-        folder.finish("failed", f"{type(err).__name__}: {err}")
-        raise
-    folder.finish("completed")
-    return result
 
 
 def _report(comm, result) -> None:

@@ -173,8 +173,9 @@ class CrackEventWriter:
 
     def __init__(self, path: pathlib.Path, comm, until: float | None = None):
         self.path = pathlib.Path(path)
-        self._csv = CsvRows(self.path, comm, ["time", "crack", "kind", "x", "y", "new_x",
-                                              "new_y", "angle", "traction", "strength"],
+        self._csv = CsvRows(self.path, comm, [
+            "time [s]", "crack", "kind", "x [mm]", "y [mm]", "new_x [mm]", "new_y [mm]",
+            "angle [degrees]", "traction [MPa]", "strength [MPa]"],
                             until=until)
 
     def __call__(self, time: float, event: xfem.CrackEvent) -> None:
@@ -192,7 +193,7 @@ class CrackLengthWriter:
 
     def __init__(self, problem, path: pathlib.Path, until: float | None = None):
         self.problem, self.path = problem, pathlib.Path(path)
-        self._csv = CsvRows(self.path, problem.mesh.comm, ["time", "crack", "length"],
+        self._csv = CsvRows(self.path, problem.mesh.comm, ["time [s]", "crack", "length [mm]"],
                             until=until)
         self.rows: list[tuple[float, str, float]] = [
             (float(t), name, float(length)) for t, name, length in self._csv.kept]

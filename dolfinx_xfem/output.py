@@ -19,7 +19,25 @@ import ufl
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "resume_csv"]
+__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "read_csv", "resume_csv"]
+
+
+def read_csv(path: str | pathlib.Path) -> list[dict]:
+    """The rows of a results CSV file as dicts.
+
+    Column names lose their ``[unit]``; numbers are floats, other values (crack names) text.
+    """
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    names = [name.split(" [")[0] for name in rows[0]]
+
+    def value(text: str):
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+    return [dict(zip(names, map(value, r), strict=True)) for r in rows[1:]]
 
 
 def resume_csv(path: str | pathlib.Path, comm, until: float) -> list[list[str]]:
@@ -74,27 +92,33 @@ class CsvRows:
 class HistoryWriter:
     """A CSV table with one row per accepted step, written on rank 0 and flushed every row.
 
+    The header gives each column's unit, ``time [s]`` (:func:`read_csv` reads it back).
+
     Args:
         path: the CSV file (its folder is created).
         comm: the MPI communicator of the run.
         columns: column name → function of the step record giving the value. Every function
             is called on every rank (they may be collective, e.g. integrals).
+        until: resume: cut the file back to this time and append (see :func:`resume_csv`).
+        units: column name → unit, written in the header as ``name [unit]``.
     """
 
     def __init__(self, path: str | pathlib.Path, comm, columns: Mapping[str, Callable],
-                 until: float | None = None):
+                 until: float | None = None, units: Mapping[str, str] | None = None):
         self.path = pathlib.Path(path)
         self.comm = comm
         self.columns = dict(columns)
+        units = dict(units or {})
+        header = [f"{name} [{units[name]}]" if name in units else name for name in columns]
         self.rows: list[dict] = []
         """The rows (on every rank), those of the file kept on resuming first."""
         self._file = None
         if until is not None:
             kept = resume_csv(self.path, comm, until)
-            if kept[0] != list(self.columns):
+            if kept[0] != header:
                 raise ValueError(f"{self.path}: its columns {kept[0]} are not this run's "
-                                 f"{list(self.columns)}")
-            self.rows = [{k: float(v) for k, v in zip(kept[0], r, strict=True)}
+                                 f"{header}")
+            self.rows = [{k: float(v) for k, v in zip(self.columns, r, strict=True)}
                          for r in kept[1:]]
         with collective_errors(comm):  # an I/O error on rank 0 is raised on every rank
             if comm.rank == 0:
@@ -103,7 +127,7 @@ class HistoryWriter:
                                   newline="")
                 self._writer = csv.DictWriter(self._file, fieldnames=list(self.columns))
                 if until is None:
-                    self._writer.writeheader()
+                    csv.writer(self._file).writerow(header)
                 self._file.flush()
 
     def __call__(self, record) -> None:

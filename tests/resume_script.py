@@ -1,9 +1,9 @@
-"""A short bead run for the restart tests: ``run KIND FOLDER [KILL_AT]`` or ``resume FOLDER``.
+"""A bead run for the restart tests: ``run KIND FOLDER [KILL_AT]`` or ``resume FOLDER``.
 
-KIND is ``plain`` (no cracks), ``cracked`` (the initial crack) or ``growing`` (growth and
-nucleation on, from t = 3.9 s of the coarse growing bead... run from 0 with a short ramp).
-With KILL_AT the process kills itself (SIGKILL, no clean-up: as ``kill -9``) after that step.
-Prints the number of history rows and the final time (JSON).
+KIND is ``plain`` (no cracks, 3 s), ``cracked`` (the initial crack, 0.8 s) or ``growing``
+(growth and nucleation, the coarse baseline to 4.1 s). With KILL_AT the process kills itself
+(SIGKILL, no clean-up: as ``kill -9``) after step KILL_AT. Prints the number of history rows
+and the final time (JSON).
 """
 
 from dolfinx_xfem.bead import (
@@ -39,18 +39,16 @@ def study(kind: str, folder: str) -> BeadStudy:
                          time=TimeStepping(end_time=3.0, initial_step=0.05, max_step=0.5,
                                            equilibrium_tolerance=0.0), output=output)
     base = BeadStudy(geometry=BeadGeometry(surface_size=0.02, interior_size=0.08),
-                     time=TimeStepping(end_time=1.2, initial_step=0.05, max_step=0.25,
+                     time=TimeStepping(end_time=0.8, initial_step=0.05, max_step=0.25,
                                        equilibrium_tolerance=0.0), output=output,
                      cracks=BeadCracks(initial=[BeadCrack()]))
     if kind == "cracked":
         return base
-    # growth from the start: a weak shell makes the initial crack grow and others nucleate
-    # within the short run
-    weak = {name: dataclasses.replace(m, ultimate_strength=0.25 * m.ultimate_strength)
-            for name, m in base.materials.items()}
-    return dataclasses.replace(base, materials=weak, growth=GrowthOptions(enabled=True),
-                               time=dataclasses.replace(base.time, end_time=1.5))
-
+    # the paper's baseline on the coarse mesh: the initial crack grows from t = 3.5 s and a
+    # crack nucleates (tests/test_bead_growth.py)
+    return dataclasses.replace(base, growth=GrowthOptions(enabled=True, averaging_length=0.03),
+                               time=TimeStepping(end_time=4.1, max_step=0.2,
+                                                 equilibrium_tolerance=0.0))
 
 mode = sys.argv[1]
 if mode == "run":

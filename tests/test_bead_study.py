@@ -2,10 +2,9 @@
 
 from dolfinx_xfem.bead import BeadStudy, OutputOptions, bead_study_to_toml
 from dolfinx_xfem.meshes import BeadGeometry
-from dolfinx_xfem.output import HistoryWriter
+from dolfinx_xfem.output import HistoryWriter, read_csv
 from dolfinx_xfem.time_stepping import StepRecord, TimeStepping
 
-import csv
 import dataclasses
 import subprocess
 import sys
@@ -48,9 +47,7 @@ def test_cli_writes_fields_history_and_pictures(cli_run):
 
 def test_history_records_swelling(cli_run):
     out, _ = cli_run
-    with open(out / "history.csv") as f:
-        rows = [{k: float(v) if k != "reason" else v for k, v in row.items()}
-                for row in csv.DictReader(f)]
+    rows = read_csv(out / "history.csv")
     times = np.array([r["time"] for r in rows])
     radius = np.array([r["outer_radius"] for r in rows])
     assert times[0] == 0.0 and times[-1] == pytest.approx(6.0)
@@ -108,8 +105,7 @@ def cracked_cli_run(tmp_path_factory):
 def test_cli_runs_a_cracked_study(cracked_cli_run):
     out, result = cracked_cli_run
     assert "1 crack(s)" in result.stderr
-    with open(out / "history.csv") as f:
-        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    rows = read_csv(out / "history.csv")
     assert rows[-1]["time"] == pytest.approx(1.5)
     assert rows[-1]["crack_length"] == pytest.approx(0.05, rel=0.2)  # tip snapped to an edge
     assert rows[-1]["mean_opening"] > 0 and rows[-1]["crack_fluid_volume"] > 0
@@ -120,7 +116,7 @@ def test_cli_runs_a_cracked_study(cracked_cli_run):
     np.testing.assert_allclose(uptake, stored, rtol=1e-6)
     assert (out / "cracked_bead.bp" / "md.idx").exists()
     profile = (out / "profiles.csv").read_text().splitlines()
-    assert profile[0].startswith("time,crack,x,y,radius,opening")
+    assert profile[0].startswith("time [s],crack,x [mm],y [mm],radius [mm],opening [mm]")
     assert len(profile) > 10
     for name in ("bead_chemical_potential_t0001p0000.png", "crack0_mu_t0001p0000.png",
                  "bead_history.png"):

@@ -1,6 +1,7 @@
 """The demos run (serial, and the XFEM plate under MPI) and write their pictures."""
 
-import csv
+from dolfinx_xfem.output import read_csv
+
 import pathlib
 import subprocess
 import sys
@@ -34,11 +35,10 @@ def test_cracked_bead_demo(tmp_path, ranks):
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "results" / "cracked_bead"
-    with open(out / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert float(rows[-1]["time"]) == pytest.approx(2.0)
-    assert float(rows[-1]["mean_opening"]) > 1e-3  # mm: open by t = 2 s
-    assert float(rows[-1]["crack_fluid_volume"]) > 0
+    rows = read_csv(out / "history.csv")
+    assert rows[-1]["time"] == pytest.approx(2.0)
+    assert rows[-1]["mean_opening"] > 1e-3  # mm: open by t = 2 s
+    assert rows[-1]["crack_fluid_volume"] > 0
     assert (out / "cracked_bead.bp").exists()
     assert len((out / "profiles.csv").read_text().splitlines()) > 10
     for name in ("crack_profiles.png", "bead_history.png", "crack0_mu_t0002p0000.png",
@@ -53,11 +53,10 @@ def test_growing_bead_demo(tmp_path):
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "results" / "growing_bead"
-    with open(out / "events.csv") as f:
-        events = list(csv.DictReader(f))
+    events = read_csv(out / "events.csv")
     assert [e["kind"] for e in events][:1] == ["propagate"] and events[0]["crack"] == "crack 0"
-    with open(out / "crack_lengths.csv") as f:
-        lengths = [float(r["length"]) for r in csv.DictReader(f) if r["crack"] == "crack 0"]
+    lengths = [r["length"] for r in read_csv(out / "crack_lengths.csv")
+               if r["crack"] == "crack 0"]
     assert lengths[-1] > lengths[0] + 0.005  # mm: one element of 0.02 mm (radially ~0.008)
     assert "propagate" in result.stdout
     for name in ("crack_lengths.png", "crack_pattern.png", "bead_hoop_stress_t0003p0000.png",

@@ -35,6 +35,13 @@ def _history(folder):
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
 
 
+def _events(folder):
+    """Rows of events.csv: time, crack, kind, then numbers."""
+    with open(folder / "events.csv") as f:
+        rows = list(csv.reader(f))[1:]
+    return [[float(r[0]), *r[1:]] for r in rows]
+
+
 def _final_state(folder):
     with h5py.File(folder / "checkpoint.h5", "r") as f:
         return f["functions/state"][()]
@@ -52,18 +59,38 @@ def _assert_same_run(a, b):
     assert np.max(np.abs(state_a - state_b)) <= TOLERANCE * np.max(np.abs(state_a))
 
 
-@pytest.mark.mpi
-@pytest.mark.parametrize(("kind", "kill_at", "ranks", "resume_ranks"), [
-    ("plain", 17, 1, 1), ("plain", 17, 2, 1), ("cracked", 10, 2, 2), ("cracked", 10, 1, 2)])
-def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at, ranks,
-                                                        resume_ranks):
+def _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks):
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     run_json("resume_script.py", ranks, "run", kind, str(whole))
+    if kill_at is None:  # after the first change of the cracks, and a checkpoint later
+        times = _history(whole)[1][1:, 0]
+        first_event = _events(whole)[0][0]
+        kill_at = int(np.searchsorted(times, first_event)) + 6
     result = _run(ranks, "run", kind, str(killed), str(kill_at))
     assert result.returncode != 0  # killed
-    rows_at_kill = len(_history(killed)[1])
-    assert rows_at_kill == kill_at + 2  # the initial row and steps 0..kill_at were written
+    assert len(_history(killed)[1]) == kill_at + 2  # the initial row and steps 0..kill_at
     run_json("resume_script.py", resume_ranks, "resume", str(killed))
     _assert_same_run(whole, killed)
-    assert (killed / "displacement.part2.bp").exists() or (killed / "cracked_bead.part2.bp"
-                                                           ).exists()
+    return whole, killed
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize(("kind", "kill_at", "ranks", "resume_ranks"), [
+    ("plain", 17, 1, 1), ("plain", 17, 2, 1), ("cracked", 9, 2, 1)])
+def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at, ranks,
+                                                        resume_ranks):
+    _, killed = _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks)
+    assert any(killed.glob("*.part2.bp"))  # the VTX output goes on in new files
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path):
+    """Killed after the cracks first grew (6 steps on, past a checkpoint), resumed on 2 ranks."""
+    whole, killed = _kill_and_resume(tmp_path, "growing", None, 1, 2)
+    events_whole, events_killed = _events(whole), _events(killed)
+    assert [e[1:3] for e in events_whole] == [e[1:3] for e in events_killed]  # crack, kind
+    numbers = [[float(v) for i, v in enumerate(e) if i not in (1, 2)] for e in events_whole]
+    numbers_killed = [[float(v) for i, v in enumerate(e) if i not in (1, 2)]
+                      for e in events_killed]
+    assert np.allclose(numbers, numbers_killed, rtol=TOLERANCE, atol=0.0)
