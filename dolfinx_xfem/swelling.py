@@ -231,6 +231,9 @@ class SwellingProblem:
                           f"material {tag}")
         self.cracks = cracks
         self.cut = xfem.compute_cut(mesh, cracks)
+        # a crack along the boundary, or a part cut off without displacement support: refused
+        xfem.check_cut(mesh, self.cut, xfem.held_points(self.space.collapsed(DISPLACEMENT)[0],
+                                                        self._constraints))
         self.enrichment = xfem.Enrichment(self.space, self.cut)
         self.opening_history = xfem.InterfaceHistory(
             self.enrichment, model.quadrature_degree, name="largest_opening",
@@ -401,8 +404,11 @@ class SwellingProblem:
     def _update_cracks(self, cracks, new_largest_opening) -> None:
         old_dofs = self._crack_potential_dofs()
         old_x, old_values = self._dof_coordinates(old_dofs), self.w.x.array[old_dofs].copy()
-        self.cracks = list(cracks)
-        self.cut = xfem.compute_cut(self.mesh, self.cracks)
+        cut = xfem.compute_cut(self.mesh, list(cracks))
+        # refused before the state changes (see _set_up_cracks)
+        xfem.check_cut(self.mesh, cut, xfem.held_points(self.space.collapsed(DISPLACEMENT)[0],
+                                                        self._constraints))
+        self.cracks, self.cut = list(cracks), cut
         self.enrichment = xfem.Enrichment(self.space, self.cut)
         self.opening_history.initial = (0.0 if new_largest_opening is None
                                         else float(new_largest_opening))

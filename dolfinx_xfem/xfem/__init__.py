@@ -14,7 +14,14 @@ A typical set-up reads like dolfinx::
 from dolfinx_xfem.xfem.averaging import NonlocalAverage
 from dolfinx_xfem.xfem.checkpoint import Checkpoint, CheckpointError, write_checkpoint
 from dolfinx_xfem.xfem.crack import Crack
-from dolfinx_xfem.xfem.cut import GEOMETRIC_TOLERANCE, CutData, compute_cut, snap_tips_to_edges
+from dolfinx_xfem.xfem.cut import (
+    GEOMETRIC_TOLERANCE,
+    MAX_TIP_MOVE,
+    CutData,
+    check_mesh,
+    compute_cut,
+    snap_tips_to_edges,
+)
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.evaluate import QuadratureEvaluator
 from dolfinx_xfem.xfem.forms import (
@@ -46,11 +53,23 @@ from dolfinx_xfem.xfem.output import (
     gather_split_grid,
     plot_crack_paths,
 )
+from dolfinx_xfem.xfem.pieces import (
+    BodyParts,
+    UnsupportedPart,
+    check_boundary_cracks,
+    check_cut,
+    check_supports,
+    connected_parts,
+    held_points,
+    unsupported_parts,
+)
 from dolfinx_xfem.xfem.problem import NonlinearProblem
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_functionspace
 
 __all__ = [
     "GEOMETRIC_TOLERANCE",
+    "MAX_TIP_MOVE",
+    "BodyParts",
     "Checkpoint",
     "CheckpointError",
     "CompiledForm",
@@ -69,10 +88,16 @@ __all__ = [
     "NonlocalAverage",
     "QuadratureEvaluator",
     "SplitVTXWriter",
+    "UnsupportedPart",
     "avg",
     "boundary_candidates",
+    "check_boundary_cracks",
+    "check_cut",
+    "check_mesh",
+    "check_supports",
     "compile_form",
     "compute_cut",
+    "connected_parts",
     "crack_measure",
     "crack_normal",
     "create_enriched_functionspace",
@@ -81,10 +106,12 @@ __all__ = [
     "create_split_grid",
     "form",
     "gather_split_grid",
+    "held_points",
     "jump",
     "parent_cell_size",
     "plot_crack_paths",
     "segment_distance",
     "snap_tips_to_edges",
+    "unsupported_parts",
     "write_checkpoint",
 ]
