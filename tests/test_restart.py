@@ -1,14 +1,19 @@
 """A run killed with SIGKILL and resumed from its checkpoint ends as the uninterrupted run.
 
-The uninterrupted run and the resumed one do the same operations on the same data (the
-checkpoint holds the state to the last bit, the time loop's state included), so on the same
-ranks they agree to round-off; resumed on other ranks, the partition changes only the order of
-sums: 1e-12 relative is far above that (1e-16 per operation, a few hundred steps) and far
-below any physical change (the fields change by more than 1e-6 between steps). Two runs on 2
-ranks differ by that much themselves (measured: 1e-13 in the fields and the time, MUMPS's sums
-in another order). The one exception is the step size dt, the controller's output:
-dt_next = dt · 0.9 √(tol / e) with e = |μ − μ_pred| / scale ≈ tol, so a relative change δ of μ
-changes e by δ / tol and dt by δ / (2 tol): dt is compared to 1e-12 / (2 × error_tolerance).
+The checkpoint holds the state to the last bit, the time loop's state included. On one rank
+the resumed run therefore repeats the uninterrupted one exactly (compared to the last bit).
+On 2 ranks two uninterrupted runs differ themselves (measured: up to 1e-12 of a history
+column; MUMPS schedules its parallel factorisation dynamically, so its sums come in another
+order), and a run resumed on another number of ranks sums in another order anyway: there the
+comparison is to 1e-12 relative, of each column's scale, where the scale is that of the
+numbers the column is computed from:
+
+* stresses and potentials [MPa]: at least |μ₀| (0.35 MPa), the size of μ and π that the total
+  stress and the boundary potential are made of;
+* the swelling area ∫ J dΩ₀ − A: its largest value plus the bead's area A = π R²;
+* dt, the controller's output, and t, the sum of the dt: dt_next = dt · 0.9 √(tol / e) with
+  e = |μ − μ_pred| / scale ≈ tol, so a relative change δ of μ changes e by δ / tol and dt by
+  δ / (2 tol): these are compared to 1e-12 / (2 × error_tolerance).
 """
 
 import csv
@@ -47,15 +52,25 @@ def _final_state(folder):
         return f["functions/state"][()]
 
 
-def _assert_same_run(a, b):
+def _assert_same_run(a, b, exact: bool):
     header_a, history_a = _history(a)
     header_b, history_b = _history(b)
     assert header_a == header_b
     assert history_a.shape == history_b.shape
-    scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
-    tolerance = np.where(np.array(header_a) == "dt", DT_TOLERANCE, TOLERANCE)
-    assert np.all(np.abs(history_a - history_b) <= tolerance * scale)
     state_a, state_b = _final_state(a), _final_state(b)
+    if exact:
+        assert np.array_equal(history_a, history_b)
+        assert np.array_equal(state_a, state_b)
+        return
+    names = np.array([column.split(" [")[0] for column in header_a])
+    units = np.array([column.split(" [")[-1] if " [" in column else "" for column in header_a])
+    scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
+    mu0 = abs(history_a[0, names == "boundary_chemical_potential"][0])
+    scale[units == "MPa]"] = np.maximum(scale[units == "MPa]"], mu0)
+    scale[names == "swelling_area"] += np.pi * 0.5**2
+    tolerance = np.where(np.isin(names, ["dt", "time"]), DT_TOLERANCE, TOLERANCE)
+    worst = np.max(np.abs(history_a - history_b), axis=0) / (tolerance * scale)
+    assert np.all(worst <= 1), dict(zip(names[worst > 1], worst[worst > 1], strict=True))
     assert np.max(np.abs(state_a - state_b)) <= TOLERANCE * np.max(np.abs(state_a))
 
 
@@ -70,7 +85,7 @@ def _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks):
     assert result.returncode != 0  # killed
     assert len(_history(killed)[1]) == kill_at + 2  # the initial row and steps 0..kill_at
     run_json("resume_script.py", resume_ranks, "resume", str(killed))
-    _assert_same_run(whole, killed)
+    _assert_same_run(whole, killed, exact=ranks == resume_ranks == 1)
     return whole, killed
 
 
