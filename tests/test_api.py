@@ -17,7 +17,8 @@ MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydroge
            "dolfinx_xfem.xfem.kernels", "dolfinx_xfem.xfem.forms", "dolfinx_xfem.xfem.history",
            "dolfinx_xfem.xfem.matrices", "dolfinx_xfem.xfem.problem",
            "dolfinx_xfem.xfem.evaluate", "dolfinx_xfem.xfem.parallel",
-           "dolfinx_xfem.xfem.output"]
+           "dolfinx_xfem.xfem.output", "dolfinx_xfem.xfem.checkpoint", "dolfinx_xfem.restart",
+           "dolfinx_xfem.run_folder"]
 
 
 @pytest.mark.parametrize("name", MODULES)

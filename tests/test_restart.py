@@ -100,9 +100,10 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at,
 
 @pytest.mark.slow
 @pytest.mark.mpi
-def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path):
-    """Killed after the cracks first grew (6 steps on, past a checkpoint), resumed on 2 ranks."""
-    whole, killed = _kill_and_resume(tmp_path, "growing", None, 1, 2)
+@pytest.mark.parametrize("resume_ranks", [1, 2])
+def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path, resume_ranks):
+    """Killed after the cracks first grew (6 steps on, past a checkpoint), resumed."""
+    whole, killed = _kill_and_resume(tmp_path, "growing", None, 1, resume_ranks)
     events_whole, events_killed = _events(whole), _events(killed)
     assert [e[1:3] for e in events_whole] == [e[1:3] for e in events_killed]  # crack, kind
     numbers = [[float(v) for i, v in enumerate(e) if i not in (1, 2)] for e in events_whole]
