@@ -15,7 +15,10 @@ e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_p
 the two previous steps. Where there is no previous rate (the first step, the first after the
 end of the ramp, after the cracks changed) the step is done again as two half steps and
 e ≈ 2 max|μ_Δt − μ_Δt/2,Δt/2| / |μ₀ − μ_ex| (step doubling: backward Euler's local error is
-C Δt², two halves make C Δt²/2). A step with e > 2 × ``error_tolerance`` is retried smaller;
+C Δt², two halves make C Δt²/2). The step in which the cracks changed is not estimated: its
+state depends on the number of sub-steps that reach it, not on their size (the new segment's
+channel fills within microseconds; docs/design.md, "The time loop's acceptance rules"), so no
+Δt would pass; the step after it is. A step with e > 2 × ``error_tolerance`` is retried smaller;
 otherwise the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does not grow after a
 step that needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
 
@@ -210,6 +213,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             resolve = False
             attempts += 1
             error = np.nan
+            # not after a change of the cracks in this step (see the module docstring)
             if result.accepted and stepping.error_tolerance > 0 and rounds == 0:
                 error = estimator.estimate(dt_try)
                 if not np.isfinite(error):
