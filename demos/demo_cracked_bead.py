@@ -48,6 +48,8 @@ parser.add_argument("--quick", action="store_true",
                     help="coarse mesh (0.02 mm in the shell): a 40 s check")
 parser.add_argument("--end-time", type=float, default=None, help="simulated time [s]")
 parser.add_argument("--output", default="results/cracked_bead", help="output folder")
+parser.add_argument("--overwrite", action="store_true",
+                    help="replace the results of an earlier run in the output folder")
 args = parser.parse_args()
 comm = MPI.COMM_WORLD
 configure_logging(comm)
@@ -66,7 +68,7 @@ study = shortened_study(study, end_time, args.output)
 # crack model on the enriched space (P2 u, P1 μ, P1 μ_d and the enriched copies of u and μ),
 # runs the adaptive time loop and writes everything as it is computed.
 
-result = run_bead_study(study, comm)
+result = run_bead_study(study, comm, overwrite=args.overwrite)
 out = pathlib.Path(study.output.directory)
 
 # ## Plots: the opening and μ_d along the crack, from `profiles.csv`

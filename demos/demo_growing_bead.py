@@ -51,6 +51,8 @@ parser.add_argument("--quick", action="store_true",
                     help="coarse mesh (0.02 mm at the surface, l_a = 0.03 mm)")
 parser.add_argument("--end-time", type=float, default=None, help="simulated time [s]")
 parser.add_argument("--output", default="results/growing_bead", help="output folder")
+parser.add_argument("--overwrite", action="store_true",
+                    help="replace the results of an earlier run in the output folder")
 args = parser.parse_args()
 comm = MPI.COMM_WORLD
 configure_logging(comm)
@@ -71,7 +73,7 @@ study = shortened_study(study, end_time, args.output)
 # growth check after every converged step; nothing is remeshed and nothing is compiled when
 # the cracks change (the forms are compiled once for the enriched space).
 
-result = run_bead_study(study, comm)
+result = run_bead_study(study, comm, overwrite=args.overwrite)
 out = pathlib.Path(study.output.directory)
 
 # ## Crack length against time, from `crack_lengths.csv`

@@ -36,6 +36,8 @@ parser = argparse.ArgumentParser(description="The swelling hydrogel bead of Ding
 parser.add_argument("--quick", action="store_true",
                     help="coarser mesh (0.02 mm in the shell instead of 0.01 mm)")
 parser.add_argument("--output", default="results/bead", help="output folder")
+parser.add_argument("--overwrite", action="store_true",
+                    help="replace the results of an earlier run in the output folder")
 args = parser.parse_args()
 configure_logging(MPI.COMM_WORLD)
 # -
@@ -60,7 +62,7 @@ study = dataclasses.replace(study, output=dataclasses.replace(study.output,
 # the step; easy steps grow by 1.5×. The run stops when μ is within 1e-4·|μ₀| of the bath
 # everywhere.
 
-result = run_bead_study(study)
+result = run_bead_study(study, overwrite=args.overwrite)
 
 # ## What came out
 # `history.csv` has one row per step: the mean outer radius, the smallest J, and the hoop
