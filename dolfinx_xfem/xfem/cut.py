@@ -13,14 +13,14 @@ so that neighbouring cells agree) lies *on* the crack: the crack is bent, by at 
 through it (the cell is never changed, so its pieces tile it exactly). Then
 
 * two vertices on the crack and the chord covering more than δ of their edge (the crack runs
-  along the edge, or within δ of it): the crack is taken δ/2 inside one of the two cells
-  beside the edge, parallel to it: the cell on the side of the edge where the crack lies
-  (measured at the edge's midpoint; within 1e-3 δ of the edge: the cell on the crack's +
-  side). That cell is split into a piece of height δ/2 along the edge and the rest, and holds
-  the segment (the edge moved by δ/2, of the edge's length); the other cell lies wholly on
-  its side. So both faces of the segment are evaluated in one cell as for a crack just off the
-  edge (a segment exactly on the edge would evaluate one face's gradient in the wrong cell),
-  and the answer is continuous as the crack moves across the tolerance;
+  along the edge, or within δ of it): the crack is taken at the distance η = 0.99 δ inside
+  one of the two cells beside the edge, parallel to it: the cell on the side of the edge where
+  the crack lies (measured at the edge's midpoint; within 1e-3 δ of the edge: the cell on the
+  crack's + side). That cell is split into a piece of height η along the edge and the rest,
+  and holds the segment (the edge moved by η, of the edge's length); the other cell lies
+  wholly on its side. So both faces of the segment are evaluated in one cell, as for a crack
+  just beyond the tolerance (a segment exactly on the edge would evaluate one face's gradient
+  in the wrong cell), and the answer is continuous as the crack moves across the tolerance;
 * two vertices on the crack but the chord only reaching one end of their edge (a tip at a
   vertex, the edge beyond it on the crack's line): the crack is not in K;
 * an edge on the boundary of the mesh that the crack runs along: the crack separates nothing
@@ -34,7 +34,7 @@ through it (the cell is never changed, so its pieces tile it exactly). Then
   split and holds no segment.
 
 So no sub-triangle has zero or negative area: a piece cut off a corner has legs of at least δ,
-a piece along an edge a height of δ/2, any other piece a height of at least δ. The price is
+a piece along an edge a height of η, any other piece a height of at least δ. The price is
 that the crack near such a vertex moves by at most δ: side areas change by at most δ times the
 crack length in the cell.
 
@@ -75,6 +75,9 @@ MAX_TIP_MOVE = 1.0
 """Default largest tip move (× the longest edge of the tip's cell): 1 allows every move."""
 _INSIDE = 1e-10
 """Barycentric (relative) tolerance of "in the mesh"."""
+_EDGE_SHIFT = 0.99
+"""η / δ: how far inside a cell a crack along its edge is taken (just inside the tolerance, so
+that it is cut as a crack just beyond it is)."""
 
 
 @dataclasses.dataclass
@@ -364,9 +367,10 @@ def _offset(crack: Crack, x: np.ndarray) -> float:
 def _edge_pieces(tri: np.ndarray, i: int, j: int, k: int, tol: float, d: np.ndarray):
     """The pieces and segment of a cell that holds a crack running along its edge (i, j).
 
-    The crack is taken tol/2 inside the cell, parallel to the edge: a thin piece of that
-    height along the edge, on the far side of the crack from vertex k, and the rest on the side
-    of k; the segment is the edge moved by tol/2 (its ends may lie just outside the cell).
+    The crack is taken _EDGE_SHIFT × tol inside the cell, parallel to the edge: a thin piece
+    of that height along the edge, on the far side of the crack from vertex k, and the rest on
+    the side of k; the segment is the edge moved as far (its ends may lie just outside the
+    cell, within tol of the edge's ends: a mouth stays a mouth).
     Both faces of the segment are then evaluated in this cell, as for a crack that runs just
     inside it: a crack exactly on an edge has one face in each cell, and the forms evaluate
     both faces in the cell that holds the segment.
@@ -377,7 +381,7 @@ def _edge_pieces(tri: np.ndarray, i: int, j: int, k: int, tol: float, d: np.ndar
     height = (c - a) @ inward
     if height < 0:
         inward, height = -inward, -height
-    shift = 0.5 * tol
+    shift = _EDGE_SHIFT * tol
     p = a + shift / height * (c - a)
     q = b + shift / height * (c - b)
     side_k = 1 if (c - a) @ np.array([-d[1], d[0]]) > 0 else 0
@@ -537,6 +541,15 @@ def _cut_crack(crack: Crack, vertices, lo, hi, tolerance, order, exterior) -> _C
                 (arc[k] + s0 * length, arc[k] + s1 * length, a + s0 * (b - a),
                  a + s1 * (b - a)))
     for cell, chain in pieces.items():
+        tri = vertices[cell]
+        # Pieces that only lie in the δ-band around a vertex of K (the crack passes through or
+        # ends at that vertex, outside K) are not in K; a piece in the band beside an edge
+        # runs along that edge (at least half the shortest edge long).
+        shortest = np.min(np.linalg.norm(tri - np.roll(tri, 1, axis=0), axis=1))
+        chain = [piece for piece in chain if piece[1] - piece[0] >= 0.5 * shortest
+                 or _inside(tri, 0.5 * (piece[2] + piece[3]), 1e-3 * tolerance)]
+        if not chain:
+            continue
         chain.sort(key=lambda piece: piece[0])
         if result.twice < 0 and any(nxt[0] - prev[1] > tolerance for prev, nxt in
                                     zip(chain[:-1], chain[1:], strict=False)):
@@ -667,7 +680,7 @@ def _tip_edges(comm, vertices, tips, cracks, tol) -> np.ndarray:
     """The element edge (as two end points) on which each tip lies; (v, v) for a vertex tip.
 
     A tip off the vertices lies on the nearest edge within tol. A tip within tol of a vertex
-    v lies at v, unless an edge from v holds the point q = v ± tol/2 n (n the crack's normal
+    v lies at v, unless an edge from v holds the point q = v ± η n (n the crack's normal
     there, on the side where the crack is taken when it runs along an edge): then on that
     edge, as for the crack just off v (so that the answer does not jump as the crack moves
     across the tolerance). Each rank looks at its own cells; the ranks' candidates are
@@ -690,7 +703,7 @@ def _tip_edges(comm, vertices, tips, cracks, tol) -> np.ndarray:
                 for v, w in ((a, b), (b, a)):
                     if np.linalg.norm(v - tip) <= tol:
                         below = _offset(crack, v) > 1e-3 * tol
-                        q = v + (-0.5 if below else 0.5) * tol * normal
+                        q = v + (-_EDGE_SHIFT if below else _EDGE_SHIFT) * tol * normal
                         e = w - v
                         s = (q - v) @ e / (e @ e)
                         if 0.0 < s < 1.0 and np.linalg.norm(v + s * e - q) <= 1e-3 * tol:
