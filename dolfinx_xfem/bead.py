@@ -85,7 +85,7 @@ class OutputOptions:
     """Output folder (created)."""
     vtx: bool = True
     """Write VTX (ParaView) files of the fields (see vtx_every)."""
-    vtx_every: int = 10
+    vtx_every: int = 20
     """Write VTX every this many accepted steps; 0: at the picture times and the end only."""
     checkpoint_every: int = 20
     """Write checkpoint.h5 every this many accepted steps (and at the end); 0: at the end only."""

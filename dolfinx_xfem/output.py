@@ -187,10 +187,13 @@ class SwellingVTXOutput:
         self.files = [directory / f"{name}{suffix}" for name in
                       ("displacement", "chemical_potential", "stress")]
         """The files written (names of the ``part``-th start of a resumed run end .partN.bp)."""
+        # The mesh does not move (u is a field to warp by): written once, not every time.
+        reuse = dolfinx.io.VTXMeshPolicy.reuse
         self.writers = [
-            dolfinx.io.VTXWriter(mesh.comm, self.files[0], [self.u]),
-            dolfinx.io.VTXWriter(mesh.comm, self.files[1], [self.mu]),
-            dolfinx.io.VTXWriter(mesh.comm, self.files[2], [f for f, _ in self.derived]),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[0], [self.u], mesh_policy=reuse),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[1], [self.mu], mesh_policy=reuse),
+            dolfinx.io.VTXWriter(mesh.comm, self.files[2], [f for f, _ in self.derived],
+                                 mesh_policy=reuse),
         ]
 
     def update(self) -> None:

@@ -164,7 +164,9 @@ class SplitVTXWriter:
             dofs = V.dofmap.list
             self._maps.append((dofs.ravel(), original[nodes.ravel()]))
             self.functions.append(f)
-        self.writer = dolfinx.io.VTXWriter(comm, pathlib.Path(filename), self.functions)
+        # the split mesh of one crack state does not change: written once
+        self.writer = dolfinx.io.VTXWriter(comm, pathlib.Path(filename), self.functions,
+                                           mesh_policy=dolfinx.io.VTXMeshPolicy.reuse)
 
     def write(self, time: float) -> None:
         """Write the current state of ``w`` at ``time``."""
