@@ -551,9 +551,12 @@ def _cut_crack(crack: Crack, vertices, lo, hi, tolerance, order, exterior) -> _C
         if not chain:
             continue
         chain.sort(key=lambda piece: piece[0])
-        if result.twice < 0 and any(nxt[0] - prev[1] > tolerance for prev, nxt in
-                                    zip(chain[:-1], chain[1:], strict=False)):
-            result.twice = int(cell)
+        if result.twice < 0 and (any(nxt[0] - prev[1] > tolerance for prev, nxt in
+                                     zip(chain[:-1], chain[1:], strict=False))
+                                 or np.linalg.norm(chain[-1][3] - chain[0][2]) <= tolerance):
+            result.twice = int(cell)  # two passes, or one that turns back where it came in
+        if np.linalg.norm(chain[-1][3] - chain[0][2]) <= tolerance:
+            continue
         kind, cell_pieces, segment, side, opposite = _split_cell(
             vertices[cell], chain[0][2], chain[-1][3], tolerance, crack)
         if kind in ("edge", "beside") and exterior[cell, order[cell, opposite]]:
