@@ -17,6 +17,7 @@ numbers the column is computed from:
 """
 
 import csv
+import json
 import subprocess
 import sys
 
@@ -110,3 +111,16 @@ def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path, resume
     numbers_killed = [[float(v) for i, v in enumerate(e) if i not in (1, 2)]
                       for e in events_killed]
     assert np.allclose(numbers, numbers_killed, rtol=TOLERANCE, atol=0.0)
+
+
+def test_a_checkpoint_of_another_mesh_is_refused(tmp_path):
+    folder = tmp_path / "run"
+    run_json("resume_script.py", 1, "run", "plain", str(folder))
+    study = (folder / "study.toml").read_text()
+    assert "surface_size = 0.04" in study
+    (folder / "study.toml").write_text(study.replace("surface_size = 0.04",
+                                                     "surface_size = 0.035"))
+    result = _run(1, "resume", str(folder))
+    assert result.returncode != 0
+    assert "was written on another mesh" in result.stderr
+    assert json.loads((folder / "provenance.json").read_text())["outcome"] == "failed"

@@ -127,6 +127,7 @@ def write_checkpoint(path: str | pathlib.Path, mesh, *,
                 f.attrs["format_version"] = FORMAT_VERSION
                 f.attrs["state"] = json.dumps(dict(state or {}))
                 f.attrs["signatures"] = json.dumps(signatures)
+                f.attrs["num_cells"] = num_cells
                 for key, table in data.items():
                     f.create_dataset(key, data=table)
                 for k, crack in enumerate(cracks):
@@ -149,7 +150,7 @@ class Checkpoint:
         with collective_errors(comm):
             if comm.rank == 0:
                 header = self._read_header()
-        self.state, self._signatures, crack_data = comm.bcast(header, root=0)
+        self.state, self._signatures, crack_data, self.num_cells = comm.bcast(header, root=0)
         self.cracks = [Crack(points, name=name, tag=tag) for points, name, tag in crack_data]
         """The cracks, as written."""
 
@@ -163,12 +164,13 @@ class Checkpoint:
                                           f"format {FORMAT_VERSION}")
                 state = json.loads(f.attrs["state"])
                 signatures = json.loads(f.attrs["signatures"])
+                num_cells = int(f.attrs["num_cells"])
                 group = f.get("cracks", {})
                 cracks = [(group[k][()], str(group[k].attrs["name"]), int(group[k].attrs["tag"]))
                           for k in sorted(group, key=int)]
         except OSError as err:
             raise CheckpointError(f"{self.path}: cannot read the checkpoint ({err})") from err
-        return state, signatures, cracks
+        return state, signatures, cracks, num_cells
 
     def _rows(self, key: str, keys: np.ndarray):
         """The rows of dataset ``key`` at ``keys`` on every rank (collective)."""
@@ -182,11 +184,19 @@ class Checkpoint:
                     if key not in f:
                         raise CheckpointError(f"{self.path}: the checkpoint has no {key}")
                     table = f[key][()]
+                if any(len(k) and (k.max() >= len(table) or k.min() < 0) for k in requests):
+                    raise CheckpointError(f"{self.path} was written on another mesh (fewer "
+                                          "cells): restart with the study that wrote it")
                 answers = [table[k] for k in requests]
         return self.comm.scatter(answers, root=0)
 
     def check_mesh(self, mesh, tolerance: float = 1e-12) -> None:
         """Raise CheckpointError unless ``mesh`` is the mesh written (same cells, same places)."""
+        if mesh.topology.index_map(2).size_global != self.num_cells:
+            raise CheckpointError(
+                f"{self.path} was written on another mesh ({self.num_cells} cells, this one has "
+                f"{mesh.topology.index_map(2).size_global}): restart with the study that wrote "
+                "it")
         owned = _owned_cells(mesh)
         original = np.asarray(mesh.topology.original_cell_index)[owned]
         stored = self._rows("mesh/cell_coordinates", original)
