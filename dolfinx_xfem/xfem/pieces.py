@@ -193,7 +193,7 @@ def connected_parts(mesh, cut: CutData | None) -> BodyParts:
     two = np.nonzero(counts == 2)[0]
     c0, c1 = f2c.array[offsets[two]], f2c.array[offsets[two] + 1]
     plain = ~split[c0] & ~split[c1]
-    rows, cols, pooled = [c0[plain]], [c1[plain]], []
+    rows, cols, pooled, pooled_pieces = [c0[plain]], [c1[plain]], [], []
     facet_exterior = np.zeros(num_facets, dtype=bool)
     facet_exterior[c2f[exterior]] = True
     single = np.nonzero((counts == 1) & ~facet_exterior)[0]
@@ -214,6 +214,7 @@ def connected_parts(mesh, cut: CutData | None) -> BodyParts:
                                                      for t0, t1 in found])))
         if counts[f] == 1:
             pooled.extend((int(global_facets[f]), tip, entry) for _, _, entry in touching)
+            pooled_pieces.extend(k for _, k, _ in touching)
             continue
         for cell, k, entry in touching:
             for other, m, entry_other in touching:
@@ -235,7 +236,8 @@ def connected_parts(mesh, cut: CutData | None) -> BodyParts:
     marker.scatter_reverse(dolfinx.la.InsertMode.add)
     shared = np.ones(num_cells, dtype=bool)
     shared[:num_owned] = marker.array[:num_owned] > 0.5
-    boundary = np.nonzero(shared[pieces.cell])[0]
+    boundary = np.union1d(np.nonzero(shared[pieces.cell])[0],
+                          np.asarray(pooled_pieces, dtype=np.int64))
     links = [np.stack([gid[boundary], piece_rep[boundary]], axis=1)]
     by_facet: dict[int, list] = {}
     for entries in comm.allgather(pooled):
@@ -399,7 +401,8 @@ def check_supports(mesh, cut: CutData, supports: Sequence) -> None:
     found = unsupported_parts(mesh, cut, supports)
     if not found:
         return
-    part = found[0]
+    # the largest part first (the numbering of the parts depends on the partition)
+    part = min(found, key=lambda p: (-round(p.area, 10), *(round(c, 8) for c in p.centroid)))
     names = " and ".join(f"'{name}'" for name in part.cracks) or "(none)"
     raise ValueError(
         f"crack {names} cuts off a part of the body (area {part.area:.4g}, centroid "
@@ -419,14 +422,18 @@ def check_boundary_cracks(mesh, cut: CutData) -> None:
     """
     num_owned = mesh.topology.index_map(2).size_local
     along = cut.along_boundary[:num_owned] if len(cut.along_boundary) else np.zeros(0, int)
-    local = [(int(c), _where(mesh, cell)) for cell, c in enumerate(along) if c >= 0][:1]
-    found = [entry for entries in mesh.comm.allgather(local) for entry in entries]
+    cells = np.nonzero(along >= 0)[0]
+    centroids = mesh.geometry.x[mesh.geometry.dofmaps[0][cells], :2].mean(axis=1)
+    # the same cell named on every rank, whatever the partition: the least (crack, x, y)
+    local = min(((int(along[c]), *map(float, x)) for c, x in zip(cells, centroids, strict=True)),
+                default=None)
+    found = [entry for entry in mesh.comm.allgather(local) if entry is not None]
     if found:
-        crack, where = min(found)
+        crack, x, y = min(found)
         raise ValueError(
             f"crack '{cut.cracks[crack].name}' runs along the boundary of the mesh (beside the "
-            f"cell at {where}): a crack on the boundary separates nothing; end it where it "
-            "meets the boundary, or move it into the body")
+            f"cell at ({x:.6g}, {y:.6g})): a crack on the boundary separates nothing; end it "
+            "where it meets the boundary, or move it into the body")
 
 
 def held_points(V, constraints) -> list[tuple[int, np.ndarray]]:
@@ -463,8 +470,3 @@ def check_cut(mesh, cut: CutData, supports: Sequence) -> None:
     """
     check_boundary_cracks(mesh, cut)
     check_supports(mesh, cut, supports)
-
-
-def _where(mesh, cell: int) -> str:
-    x, y = mesh.geometry.x[mesh.geometry.dofmaps[0][cell], :2].mean(axis=0)
-    return f"({x:.6g}, {y:.6g})"
