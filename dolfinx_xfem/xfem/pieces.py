@@ -39,6 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402
@@ -315,19 +316,19 @@ def _part_rows(mesh, parts: BodyParts, cut: CutData | None, supports) -> np.ndar
     tol = cut.tolerance if cut is not None else GEOMETRIC_TOLERANCE * size
     pieces = _Pieces(vertices, cut)
     num_cells = len(vertices)
-    tree = dolfinx.geometry.bb_tree(mesh, 2, padding=2 * tol,
-                                    entities=np.arange(num_cells, dtype=np.int32))
+    # candidate cells of a point: those whose centroid is within their largest size of it
+    centroids = vertices.mean(axis=1)
+    reach = float(np.max(np.linalg.norm(vertices - centroids[:, None], axis=2))) + 2 * tol \
+        if num_cells else 0.0
+    tree = cKDTree(centroids) if num_cells else None
     gram = np.zeros((parts.num_parts, 3, 3))
     for component, points in supports:
         points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        if not len(points):
+        if not len(points) or tree is None:
             continue
-        padded = np.zeros((len(points), 3))
-        padded[:, :2] = points
-        candidates = dolfinx.geometry.compute_collisions_points(tree, padded)
-        for point, j in zip(points, range(len(points)), strict=True):
+        for point, near in zip(points, tree.query_ball_point(points, reach), strict=True):
             held = set()
-            for cell in candidates.links(j):
+            for cell in near:
                 for k, triangles in pieces.of(cell):
                     if any(_in_triangle(t, point, tol) for t in triangles):
                         held.add(int(parts.cell_parts[pieces.cell[k], pieces.slot[k]]))
@@ -374,11 +375,9 @@ def unsupported_parts(mesh, cut: CutData, supports: Sequence) -> list[Unsupporte
     free_whole = _free_motions(_part_rows(mesh, whole, None, supports))
     # The uncracked part each part belongs to (every part holds at least one whole cell side).
     owner = np.full(parts.num_parts, -1, dtype=np.int64)
-    for cell in range(len(parts.cell_parts)):
-        for slot in (0, 1):
-            p = parts.cell_parts[cell, slot]
-            if p >= 0:
-                owner[p] = max(owner[p], whole.cell_parts[cell, 0])
+    for slot in (0, 1):
+        used = parts.cell_parts[:, slot] >= 0
+        np.maximum.at(owner, parts.cell_parts[used, slot], whole.cell_parts[used, 0])
     mesh.comm.Allreduce(MPI.IN_PLACE, owner, op=MPI.MAX)
     names = [crack.name for crack in cut.cracks]
     return [UnsupportedPart(part=p, area=float(parts.area[p]),
