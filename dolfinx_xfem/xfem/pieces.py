@@ -6,9 +6,10 @@ meaningless answer); a crack that runs along the boundary separates nothing. Bot
 here from the cut alone, the same on every rank:
 
 * :func:`connected_parts` finds the parts of the cracked body: the pieces of the cells (a
-  whole cell, or one side of a split cell) connected through the parts of element edges that
-  no crack cuts (two pieces beside an edge are connected if they share a positive length of
-  it);
+  whole cell, or one side of a split cell) joined where the XFEM field is continuous between
+  them, i.e. where they share a positive length of an element edge and lie on the same side
+  of the crack, or are both whole cells, or meet on the edge that holds a tip (the jump
+  closes there);
 * :func:`unsupported_parts` compares, for each part, the rigid motions (two translations and
   the rotation in 2D) that the displacement constraints on it hold with those they hold on the
   uncracked body the part belongs to: a part that keeps a rigid motion the uncracked body did
