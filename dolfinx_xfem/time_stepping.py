@@ -12,8 +12,9 @@ before it is accepted; if the cracks change, it is solved again (docs/model.md, 
 
 Δt follows the local time error of backward Euler, estimated from the chemical potential:
 e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_pred the linear extrapolation of
-the two previous steps. Where there is no previous rate (the first step, the first after the
-end of the ramp, after the cracks changed) the step is done again as two half steps and
+the two previous steps. Where there is no previous rate (the first two steps: the first one's
+rate holds the load's switching on, a jump for a sudden immersion; the first after the end of
+the ramp; after the cracks changed) the step is done again as two half steps and
 e ≈ 2 max|μ_Δt − μ_Δt/2,Δt/2| / |μ₀ − μ_ex| (step doubling: backward Euler's local error is
 C Δt², two halves make C Δt²/2). The step in which the cracks changed is not estimated: its
 state depends on the number of sub-steps that reach it, not on their size (the new segment's
@@ -257,7 +258,9 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                                    "accepted, growth is checked again after the next one",
                                    t + dt_try, rounds)
             problem.accept()
-            estimator.accept(dt_try, kink=rounds > 0 or abs(t + dt_try - hold_time)
+            # No rate across the start (the load switched on: a sudden immersion jumps), the end
+            # of the ramp, or a change of the cracks: the next step is estimated by doubling.
+            estimator.accept(dt_try, kink=rounds > 0 or t == 0.0 or abs(t + dt_try - hold_time)
                              < 1e-12 * (1 + t))
             t += dt_try
             record = StepRecord(state.steps + len(records), t, dt_try, result.iterations,

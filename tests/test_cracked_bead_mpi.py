@@ -14,7 +14,8 @@ def run(ranks: int, script: str = "cracked_bead_script.py") -> dict:
     return run_json(script, ranks)
 
 
-@pytest.mark.mpi
+@pytest.mark.slow  # 140 s; tests/test_restart.py compares the cracked bead on 2 ranks with
+@pytest.mark.mpi   # the same run resumed on 1 rank to 1e-12 in the default suite
 def test_cracked_bead_same_on_1_and_2_ranks():
     serial, parallel = run(1), run(2)
     a, b = np.array(serial["rows"]), np.array(parallel["rows"])
