@@ -18,7 +18,7 @@ MODULES = ["dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.physics.hydroge
            "dolfinx_xfem.xfem.matrices", "dolfinx_xfem.xfem.problem",
            "dolfinx_xfem.xfem.evaluate", "dolfinx_xfem.xfem.parallel",
            "dolfinx_xfem.xfem.output", "dolfinx_xfem.xfem.checkpoint", "dolfinx_xfem.restart",
-           "dolfinx_xfem.run_folder"]
+           "dolfinx_xfem.run_folder", "dolfinx_xfem.xfem.pieces"]
 
 
 @pytest.mark.parametrize("name", MODULES)
