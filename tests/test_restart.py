@@ -53,7 +53,12 @@ def _final_state(folder):
         return f["functions/state"][()]
 
 
-def _assert_same_run(a, b, exact: bool):
+def _assert_same_run(a, b, exact: bool, tolerance: float = TOLERANCE):
+    """The histories and final states of two runs: equal, or to ``tolerance`` (module doc).
+
+    With a looser ``tolerance`` (Newton may stop one iteration earlier or later on another
+    partition) the Newton iterations of a step may differ by one.
+    """
     header_a, history_a = _history(a)
     header_b, history_b = _history(b)
     assert header_a == header_b
@@ -65,17 +70,21 @@ def _assert_same_run(a, b, exact: bool):
         return
     names = np.array([column.split(" [")[0] for column in header_a])
     units = np.array([column.split(" [")[-1] if " [" in column else "" for column in header_a])
+    iterations = names == "newton_iterations"
+    allowed = 0 if tolerance == TOLERANCE else 1
+    assert np.max(np.abs(history_a[:, iterations] - history_b[:, iterations])) <= allowed
     scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
     mu0 = abs(history_a[0, names == "boundary_chemical_potential"][0])
     scale[units == "MPa]"] = np.maximum(scale[units == "MPa]"], mu0)
     scale[names == "swelling_area"] += np.pi * 0.5**2
-    tolerance = np.where(np.isin(names, ["dt", "time"]), DT_TOLERANCE, TOLERANCE)
-    worst = np.max(np.abs(history_a - history_b), axis=0) / (tolerance * scale)
+    bound = np.where(np.isin(names, ["dt", "time"]), tolerance / (2 * 2e-3), tolerance) * scale
+    bound[iterations] = np.inf
+    worst = np.max(np.abs(history_a - history_b), axis=0) / bound
     assert np.all(worst <= 1), dict(zip(names[worst > 1], worst[worst > 1], strict=True))
-    assert np.max(np.abs(state_a - state_b)) <= TOLERANCE * np.max(np.abs(state_a))
+    assert np.max(np.abs(state_a - state_b)) <= tolerance * np.max(np.abs(state_a))
 
 
-def _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks):
+def _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks, tolerance=TOLERANCE):
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     run_json("resume_script.py", ranks, "run", kind, str(whole))
     if kill_at is None:  # after the first change of the cracks, and a checkpoint later
@@ -86,7 +95,7 @@ def _kill_and_resume(tmp_path, kind, kill_at, ranks, resume_ranks):
     assert result.returncode != 0  # killed
     assert len(_history(killed)[1]) == kill_at + 2  # the initial row and steps 0..kill_at
     run_json("resume_script.py", resume_ranks, "resume", str(killed))
-    _assert_same_run(whole, killed, exact=ranks == resume_ranks == 1)
+    _assert_same_run(whole, killed, exact=ranks == resume_ranks == 1, tolerance=tolerance)
     return whole, killed
 
 
@@ -99,18 +108,28 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at,
     assert any(killed.glob("*.part2.bp"))  # the VTX output goes on in new files
 
 
+# Resumed on 2 ranks, Newton stops one iteration earlier or later in a few steps of the
+# growing run (measured: 3 of 80 steps, their residuals about at snes_rtol = 1e-10), and the
+# states then differ by Newton's last correction: up to the conductivity contrast of the crack
+# channel over the gel (1e4 and more, docs/model.md) times snes_rtol. The comparison is to that
+# bound, 1e-6 (measured: 1.7e-9 of the final state, 5e-8 of the leak-off rate), with the same
+# events (kind, crack, time, place).
+GROWING_ACROSS_PARTITIONS = 1e4 * 1e-10
+
+
 @pytest.mark.slow
 @pytest.mark.mpi
 @pytest.mark.parametrize("resume_ranks", [1, 2])
 def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path, resume_ranks):
     """Killed after the cracks first grew (6 steps on, past a checkpoint), resumed."""
-    whole, killed = _kill_and_resume(tmp_path, "growing", None, 1, resume_ranks)
+    tolerance = TOLERANCE if resume_ranks == 1 else GROWING_ACROSS_PARTITIONS
+    whole, killed = _kill_and_resume(tmp_path, "growing", None, 1, resume_ranks, tolerance)
     events_whole, events_killed = _events(whole), _events(killed)
     assert [e[1:3] for e in events_whole] == [e[1:3] for e in events_killed]  # crack, kind
     numbers = [[float(v) for i, v in enumerate(e) if i not in (1, 2)] for e in events_whole]
     numbers_killed = [[float(v) for i, v in enumerate(e) if i not in (1, 2)]
                       for e in events_killed]
-    assert np.allclose(numbers, numbers_killed, rtol=TOLERANCE, atol=0.0)
+    assert np.allclose(numbers, numbers_killed, rtol=tolerance, atol=0.0)
 
 
 def test_a_checkpoint_of_another_mesh_is_refused(tmp_path):
