@@ -111,7 +111,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_at,
 # Resumed on 2 ranks, Newton stops one iteration earlier or later in a few steps of the
 # growing run (measured: 3 of 80 steps, their residuals about at snes_rtol = 1e-10), and the
 # states then differ by Newton's last correction: up to the conductivity contrast of the crack
-# channel over the gel (1e4 and more, docs/model.md) times snes_rtol. The comparison is to that
+# channel over the gel (10⁴–10⁵, docs/design.md) times snes_rtol. The comparison is to that
 # bound, 1e-6 (measured: 1.7e-9 of the final state, 5e-8 of the leak-off rate), with the same
 # events (kind, crack, time, place).
 GROWING_ACROSS_PARTITIONS = 1e4 * 1e-10
