@@ -35,6 +35,7 @@ from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
 from dolfinx_xfem.output import read_csv
+from dolfinx_xfem.run_folder import RunFolderError
 
 import argparse
 import dataclasses
@@ -68,7 +69,10 @@ study = shortened_study(study, end_time, args.output)
 # crack model on the enriched space (P2 u, P1 μ, P1 μ_d and the enriched copies of u and μ),
 # runs the adaptive time loop and writes everything as it is computed.
 
-result = run_bead_study(study, comm, overwrite=args.overwrite)
+try:
+    result = run_bead_study(study, comm, overwrite=args.overwrite)
+except RunFolderError as err:  # an earlier run's results are there: say so, no traceback
+    raise SystemExit(f"demo_cracked_bead.py: {err}") from None
 out = pathlib.Path(study.output.directory)
 
 # ## Plots: the opening and μ_d along the crack, from `profiles.csv`

@@ -39,6 +39,7 @@ from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
 from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
 from dolfinx_xfem.output import read_csv
+from dolfinx_xfem.run_folder import RunFolderError
 
 import argparse
 import dataclasses
@@ -73,7 +74,10 @@ study = shortened_study(study, end_time, args.output)
 # growth check after every converged step; nothing is remeshed and nothing is compiled when
 # the cracks change (the forms are compiled once for the enriched space).
 
-result = run_bead_study(study, comm, overwrite=args.overwrite)
+try:
+    result = run_bead_study(study, comm, overwrite=args.overwrite)
+except RunFolderError as err:  # an earlier run's results are there: say so, no traceback
+    raise SystemExit(f"demo_growing_bead.py: {err}") from None
 out = pathlib.Path(study.output.directory)
 
 # ## Crack length against time, from `crack_lengths.csv`

@@ -25,6 +25,7 @@
 # +
 from dolfinx_xfem.bead import load_bead_study, run_bead_study
 from dolfinx_xfem.logging_utils import configure_logging
+from dolfinx_xfem.run_folder import RunFolderError
 
 import argparse
 import dataclasses
@@ -62,7 +63,10 @@ study = dataclasses.replace(study, output=dataclasses.replace(study.output,
 # the step; easy steps grow by 1.5×. The run stops when μ is within 1e-4·|μ₀| of the bath
 # everywhere.
 
-result = run_bead_study(study, overwrite=args.overwrite)
+try:
+    result = run_bead_study(study, overwrite=args.overwrite)
+except RunFolderError as err:  # an earlier run's results are there: say so, no traceback
+    raise SystemExit(f"demo_swelling_bead.py: {err}") from None
 
 # ## What came out
 # `history.csv` has one row per step: the mean outer radius, the smallest J, and the hoop
