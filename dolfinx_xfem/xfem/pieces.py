@@ -32,6 +32,7 @@ from dolfinx_xfem.xfem.cut import (
     _cell_vertices,
     _cross,
     _exterior_cell_facets,
+    _inside,
 )
 
 import dataclasses
@@ -331,7 +332,7 @@ def _part_rows(mesh, parts: BodyParts, cut: CutData | None, supports) -> np.ndar
             held = set()
             for cell in near:
                 for k, triangles in pieces.of(cell):
-                    if any(_in_triangle(t, point, tol) for t in triangles):
+                    if any(_inside(t, point, tol) for t in triangles):
                         held.add(int(parts.cell_parts[pieces.cell[k], pieces.slot[k]]))
             r = (np.array([1.0, 0.0, -(point[1] - centre[1]) / size]) if component == 0 else
                  np.array([0.0, 1.0, (point[0] - centre[0]) / size]))
@@ -339,15 +340,6 @@ def _part_rows(mesh, parts: BodyParts, cut: CutData | None, supports) -> np.ndar
                 gram[p] += np.outer(r, r)
     comm.Allreduce(MPI.IN_PLACE, gram, op=MPI.SUM)
     return gram
-
-
-def _in_triangle(tri: np.ndarray, point: np.ndarray, tol: float) -> bool:
-    """Is the point in the closed counter-clockwise triangle, up to tol?"""
-    for i in range(3):
-        a, e = tri[i], tri[(i + 1) % 3] - tri[i]
-        if (e[0] * (point - a)[1] - e[1] * (point - a)[0]) / np.linalg.norm(e) < -tol:
-            return False
-    return True
 
 
 def _free_motions(gram: np.ndarray) -> np.ndarray:
