@@ -16,17 +16,14 @@ More examples: DOLFINX_XFEM_FUZZ_EXAMPLES=200 (random, not derandomized).
 
 import dolfinx_xfem as dx
 from dolfinx_xfem import xfem
-from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import os
 import re
 
-import dolfinx
-import numpy as np
 import pytest
+from gel_square import gel_square
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from mpi4py import MPI
 
 N = 8
 FUZZ_EXAMPLES = int(os.environ.get("DOLFINX_XFEM_FUZZ_EXAMPLES", "0"))
@@ -53,17 +50,7 @@ polyline = st.lists(st.tuples(coordinate, coordinate), min_size=2, max_size=4, u
 
 @pytest.fixture(scope="module")
 def gel():
-    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, N, N)
-    cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
-    tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
-    mesh.topology.create_connectivity(1, 2)
-    supports = (dx.locate_point_constraints(mesh, (1.0, 0.0), (0, 1))
-                + dx.locate_point_constraints(mesh, (0.0, 0.0), (1,)))
-    return dx.SwellingProblem(
-        mesh, tags, {1: dx.Material(shear_modulus=1.0)}, dx.Environment(),
-        dolfinx.mesh.exterior_facet_indices(mesh.topology), supports,
-        crack_model=dx.CrackModel(CohesiveLaw(contact_stiffness=1e4)),
-        cracks=[xfem.Crack([[0.3, 0.47], [0.62, 0.55]], name="fuzz")])
+    return gel_square([[0.3, 0.47], [0.62, 0.55]], n=N, name="fuzz")
 
 
 @SETTINGS

@@ -42,6 +42,7 @@ import basix
 import dolfinx
 import numpy as np
 import pytest
+from gel_square import gel_square
 from mpi4py import MPI
 from test_xfem_conforming import LMBDA, MU, PlateProblem
 
@@ -242,18 +243,7 @@ def test_plate_energy_is_continuous_in_the_offset_from_an_edge(plate):
 
 # -- the gel: a crack 1e-14 off an edge -------------------------------------------------------
 def _gel(points):
-    mesh = unit_square()
-    cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
-    tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
-    mesh.topology.create_connectivity(1, 2)
-    supports = (dx.locate_point_constraints(mesh, (1.0, 0.0), (0, 1))
-                + dx.locate_point_constraints(mesh, (0.0, 0.0), (1,)))
-    return dx.SwellingProblem(
-        mesh, tags, {1: dx.Material(shear_modulus=1.0)}, dx.Environment(),
-        dolfinx.mesh.exterior_facet_indices(mesh.topology), supports,
-        crack_model=dx.CrackModel(CohesiveLaw(contact_stiffness=1e4),
-                                  initial_largest_opening=1.0),
-        cracks=[xfem.Crack(points, name="gel crack")])
+    return gel_square(points, n=N, initial_largest_opening=1.0, name="gel crack")
 
 
 def _gel_step(problem, points):

@@ -10,16 +10,14 @@ Serial (the conditioning is measured on one rank's dense block).
 """
 
 import dolfinx_xfem as dx
-from dolfinx_xfem import xfem
-from dolfinx_xfem.physics.cohesive import CohesiveLaw
 
 import numpy as np
 import pytest
+from gel_square import gel_square
 from petsc4py import PETSc
 
 dolfinx = dx.import_dolfinx()
 from dolfinx.fem import petsc as fem_petsc  # noqa: E402
-from mpi4py import MPI  # noqa: E402
 
 CRACKS = {
     "generic, fresh": ([[0.47, 0.8], [0.53, 0.3]], 0.0),
@@ -27,21 +25,6 @@ CRACKS = {
     "through vertices, fresh": ([[0.3, 0.7], [0.7, 0.3]], 0.0),
     "along edges, pre-softened": ([[0.3, 0.3], [0.7, 0.7]], 1.0),
 }
-
-
-def gel_square(points, initial_largest_opening):
-    mesh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 16, 16)
-    cells = np.arange(mesh.topology.index_map(2).size_local, dtype=np.int32)
-    tags = dolfinx.mesh.meshtags(mesh, 2, cells, np.ones_like(cells))
-    mesh.topology.create_connectivity(1, 2)
-    supports = (dx.locate_point_constraints(mesh, (1.0, 0.0), (0, 1))
-                + dx.locate_point_constraints(mesh, (0.0, 0.0), (1,)))
-    return dx.SwellingProblem(
-        mesh, tags, {1: dx.Material(shear_modulus=1.0)}, dx.Environment(),
-        dolfinx.mesh.exterior_facet_indices(mesh.topology), supports,
-        crack_model=dx.CrackModel(CohesiveLaw(contact_stiffness=1e4),
-                                  initial_largest_opening=initial_largest_opening),
-        cracks=[xfem.Crack(points)])
 
 
 def crack_potential_conditioning(problem) -> float:
@@ -61,7 +44,7 @@ def crack_potential_conditioning(problem) -> float:
 @pytest.mark.parametrize("name", list(CRACKS))
 def test_interior_crack_swells_without_a_singular_crack_potential(name):
     points, kappa = CRACKS[name]
-    problem = gel_square(points, kappa)
+    problem = gel_square(points, initial_largest_opening=kappa)
     mu0 = problem.initial_chemical_potential
     problem.dt.value = 0.1
     conditioning = crack_potential_conditioning(problem)
