@@ -22,7 +22,7 @@ from dolfinx_xfem.fracture import (
 from dolfinx_xfem.materials import Environment, Material, ParameterError, check_fields
 from dolfinx_xfem.meshes import BEAD_CELL_TAGS, BEAD_FACET_TAGS, BeadGeometry, create_bead_mesh
 from dolfinx_xfem.models import CrackFluid, CrackModel
-from dolfinx_xfem.output import CsvRows, HistoryWriter, SwellingVTXOutput
+from dolfinx_xfem.output import CsvRows, HistoryWriter, SwellingVTXOutput, part_file
 from dolfinx_xfem.parameters import dataclass_from_table, read_toml, to_toml
 from dolfinx_xfem.physics.cohesive import CohesiveLaw
 from dolfinx_xfem.swelling import SwellingProblem, locate_point_constraints
@@ -555,7 +555,7 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
         part = extra.get("part", 0) + 1 if resume else 1
         vtx = None
         if study.output.vtx and cracked:
-            vtx = _SplitVTX(problem, _part(out / "cracked_bead.bp", part))
+            vtx = _SplitVTX(problem, part_file(out / "cracked_bead.bp", part))
             files.append(vtx.filename)
         elif study.output.vtx:
             vtx = SwellingVTXOutput(problem, out, extra_scalars={
@@ -632,9 +632,9 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
     return BeadResult(history.rows, files, wall, problem, growth)
 
 
-def _part(path: pathlib.Path, part: int) -> pathlib.Path:
-    """The file of the ``part``-th start of a run (the first keeps the plain name)."""
-    return path if part == 1 else path.with_name(f"{path.stem}.part{part}{path.suffix}")
+def _at_one_of(time: float, times) -> bool:
+    """Is ``time`` one of ``times`` (to 1e-9 relative: the steps land on them)?"""
+    return any(abs(time - t) <= 1e-9 * max(1.0, t) for t in times)
 
 
 class _Every:
@@ -646,8 +646,8 @@ class _Every:
         """The time last written."""
 
     def __call__(self, record) -> None:
-        at_time = any(abs(record.time - t) <= 1e-9 * max(1.0, t) for t in self.times)
-        if at_time or (self.every > 0 and (record.index + 1) % self.every == 0):
+        if _at_one_of(record.time, self.times) or (
+                self.every > 0 and (record.index + 1) % self.every == 0):
             self.output.write(record.time)
             self.last = record.time
 
@@ -657,25 +657,23 @@ class _Checkpoints:
 
     def __init__(self, path, problem, growth, every: int, extra: dict):
         self.path, self.problem, self.growth = path, problem, growth
-        self.every, self.extra, self.state = every, extra, None
+        self.every, self.extra = every, extra
+        self.state, self.written = None, True
 
     def __call__(self, state) -> None:
-        from dolfinx_xfem.restart import write_run_checkpoint
-
-        self.state = state
+        self.state, self.written = state, False
         if self.every > 0 and state.steps % self.every == 0:
-            with dolfinx.common.Timer("~Bead: checkpoint"):
-                write_run_checkpoint(self.path, self.problem, state, self.growth, self.extra)
+            self.final()
 
     def final(self) -> None:
         """The checkpoint of the last accepted step (unless it has been written)."""
         from dolfinx_xfem.restart import write_run_checkpoint
 
-        if self.state is not None and not (self.every > 0 and self.state.steps % self.every
-                                           == 0):
+        if not self.written:
             with dolfinx.common.Timer("~Bead: checkpoint"):
                 write_run_checkpoint(self.path, self.problem, self.state, self.growth,
                                      self.extra)
+            self.written = True
 
 
 class _SplitVTX:
@@ -726,7 +724,7 @@ class CrackProfileWriter:
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""
-        if not any(abs(record.time - t) <= 1e-9 * max(1.0, t) for t in self.times):
+        if not _at_one_of(record.time, self.times):
             return
         p = self.problem.crack_profile()
         radius = np.linalg.norm(p["points"], axis=1)

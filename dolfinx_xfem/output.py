@@ -19,7 +19,17 @@ import ufl
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "read_csv", "resume_csv"]
+__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "part_file", "read_csv",
+           "resume_csv"]
+
+
+def part_file(path: pathlib.Path, part: int) -> pathlib.Path:
+    """The file of the ``part``-th start of a resumed run: ``name.partN.bp`` (1: ``name.bp``).
+
+    A VTX file cannot be appended to, so each start of a run writes its own.
+    """
+    path = pathlib.Path(path)
+    return path if part == 1 else path.with_name(f"{path.stem}.part{part}{path.suffix}")
 
 
 def read_csv(path: str | pathlib.Path) -> list[dict]:
@@ -183,8 +193,7 @@ class SwellingVTXOutput:
             f = fem.Function(space, name=name)
             points = space.element.interpolation_points
             self.derived.append((f, fem.Expression(expr, points)))
-        suffix = ".bp" if part == 1 else f".part{part}.bp"
-        self.files = [directory / f"{name}{suffix}" for name in
+        self.files = [part_file(directory / f"{name}.bp", part) for name in
                       ("displacement", "chemical_potential", "stress")]
         """The files written (names of the ``part``-th start of a resumed run end .partN.bp)."""
         # The mesh does not move (u is a field to warp by): written once, not every time.
