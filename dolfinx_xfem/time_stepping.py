@@ -218,7 +218,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             if result.accepted and stepping.error_tolerance > 0 and rounds == 0:
                 error = estimator.estimate(dt_try)
                 if not np.isfinite(error):
-                    error = _doubling_error(problem, load, t, dt_try, load_scale)
+                    error = _doubling_error(problem, load, t, dt_try, estimator)
             factor = _error_factor(error, stepping)
             too_inaccurate = result.accepted and error > 2 * stepping.error_tolerance > 0
             if not result.accepted or too_inaccurate:
@@ -295,8 +295,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
 
 def _solve(problem, dt: float, guess: str):
     """One attempt; only a convergence test on the residual counts as converged."""
-    result = problem.solve_step(dt, guess=guess) if guess == "current" else (
-        problem.solve_step(dt))
+    result = problem.solve_step(dt, guess=guess)
     if result.converged and result.reason not in _RESIDUAL_TESTS:
         return dataclasses.replace(
             result, converged=False,
@@ -305,7 +304,7 @@ def _solve(problem, dt: float, guess: str):
     return result
 
 
-def _doubling_error(problem, load, t: float, dt: float, scale: float) -> float:
+def _doubling_error(problem, load, t: float, dt: float, estimator) -> float:
     """Time error of a converged step without a previous rate, by two half steps.
 
     The problem is left as it was: the full step's solution, not yet accepted.
@@ -318,9 +317,7 @@ def _doubling_error(problem, load, t: float, dt: float, scale: float) -> float:
         problem.accept()
         problem.boundary_chemical_potential.value = load(t + dt)
         if _solve(problem, 0.5 * dt, "accepted").accepted:
-            mu_half = problem.chemical_potential_values()
-            local = float(np.max(np.abs(mu_full - mu_half))) if mu_half.size else 0.0
-            error = 2 * problem.mesh.comm.allreduce(local, op=MPI.MAX) / (scale or 1.0)
+            error = 2 * estimator.distance(mu_full, problem.chemical_potential_values())
     problem.restore_state(full)
     problem.boundary_chemical_potential.value = load(t + dt)
     problem.dt.value = dt
@@ -357,9 +354,12 @@ class _TimeErrorEstimator:
             return np.nan
         predicted = self.current + dt * self.rate
         new = self.problem.chemical_potential_values()
-        local = float(np.max(np.abs(new - predicted))) if new.size else 0.0
-        difference = self.problem.mesh.comm.allreduce(local, op=MPI.MAX)
-        return dt / (dt + self.dt_prev) * difference / self.scale
+        return dt / (dt + self.dt_prev) * self.distance(new, predicted)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        """max|a − b| over the μ nodes of all ranks, relative to the load's scale."""
+        local = float(np.max(np.abs(a - b))) if a.size else 0.0
+        return self.problem.mesh.comm.allreduce(local, op=MPI.MAX) / self.scale
 
     def forget_rate(self) -> None:
         """No estimate until two steps after this (the solution jumped)."""

@@ -41,7 +41,7 @@ class ScriptedProblem:
                    else np.array([self.initial_chemical_potential]))
         self._last_accepted = self.mu
 
-    def solve_step(self, dt):
+    def solve_step(self, dt, guess="accepted"):
         self.tried.append(dt)
         self._trial_time = self.time + dt
         if self.relaxation_time is None:
