@@ -29,6 +29,7 @@ import pathlib
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from mpi4py import MPI
 
 __all__ = ["Checkpoint", "CheckpointError", "write_checkpoint"]
 
@@ -203,7 +204,7 @@ class Checkpoint:
         x = _mesh_cell_coordinates(mesh)
         scale = float(np.max(np.abs(x))) if x.size else 1.0
         same = stored.shape == x.shape and bool(np.all(np.abs(stored - x) <= tolerance * scale))
-        if not self.comm.allreduce(same, op=_land()):
+        if not self.comm.allreduce(same, op=MPI.LAND):
             raise CheckpointError(f"{self.path} was written on another mesh (its cells' vertices "
                                   "differ): restart with the study that wrote it")
 
@@ -233,14 +234,8 @@ class Checkpoint:
         scale = float(np.max(np.abs(history.segments))) if history.segments.size else 1.0
         same = values.shape == history.values.shape and bool(
             np.all(np.abs(segments - history.segments) <= 1e-12 * scale))
-        if not self.comm.allreduce(same, op=_land()):
+        if not self.comm.allreduce(same, op=MPI.LAND):
             raise CheckpointError(f"{self.path}: the crack segments of history {name!r} differ "
                                   "from those written")
         history.values[:] = values
         history.sync()
-
-
-def _land():
-    from mpi4py import MPI
-
-    return MPI.LAND
