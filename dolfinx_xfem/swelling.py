@@ -89,11 +89,17 @@ class StepResult:
     min_fluid_fraction: float
     """min over quadrature points of J − n_s0, the fluid left per reference volume."""
     residual_history: np.ndarray
+    jacobians: int | None = None
+    """Jacobians assembled; fewer than ``iterations`` with modified Newton (None: as many)."""
 
     @property
     def accepted(self) -> bool:
         """Newton converged and no point lost all its fluid (J > n_s0 everywhere)."""
         return self.converged and self.min_fluid_fraction > 0.0
+
+
+JACOBIAN_REUSE_CONTRACTION = 0.1
+"""Modified Newton's default: reuse the Jacobian after an iteration that gained a digit."""
 
 
 def default_petsc_options() -> dict:
@@ -136,6 +142,10 @@ class SwellingProblem:
         quadrature_degree: quadrature degree of the nonlinear bulk forms.
         petsc_options: SNES/KSP options, added to :func:`default_petsc_options`.
         petsc_options_prefix: PETSc prefix of the solver.
+        jacobian_reuse: modified Newton: keep the Jacobian and its factorisation while each
+            iteration reduces the residual by at least this factor
+            (:class:`~dolfinx_xfem.xfem.newton.JacobianReuse`); 0 gives full Newton. The
+            tolerances are the same either way.
     """
 
     def __init__(self, mesh, cell_tags, materials: Mapping[int, Material],
@@ -144,7 +154,8 @@ class SwellingProblem:
                  crack_model: CrackModel | None = None, cracks: Sequence[xfem.Crack] = (),
                  displacement_degree: int = 2, chemical_potential_degree: int = 1,
                  quadrature_degree: int = 4, petsc_options: dict | None = None,
-                 petsc_options_prefix: str = "swelling_"):
+                 petsc_options_prefix: str = "swelling_",
+                 jacobian_reuse: float = JACOBIAN_REUSE_CONTRACTION):
         if mesh.topology.dim != 2 or mesh.geometry.dim != 2:
             raise ValueError("SwellingProblem needs a 2D mesh with 2D coordinates (plane strain)")
         if displacement_degree < 1 or chemical_potential_degree < 1:
@@ -194,6 +205,8 @@ class SwellingProblem:
         self._petsc_options = default_petsc_options()
         self._petsc_options.update(petsc_options or {})
         self._petsc_options_prefix = petsc_options_prefix
+        self.jacobian_reuse = xfem.JacobianReuse(jacobian_reuse)
+        """Modified Newton's rule and its counts of the last solve (assemblies, reuses)."""
         self._fluid_fraction = self.expression_at_quadrature_points(
             self.bulk.fluid_fraction(self.u), quadrature_degree)
         if crack_model is None:
@@ -203,6 +216,7 @@ class SwellingProblem:
             self.problem = fem_petsc.NonlinearProblem(
                 self.residual, self.w, bcs=self.bcs, J=self.jacobian,
                 petsc_options_prefix=petsc_options_prefix, petsc_options=self._petsc_options)
+            self.jacobian_reuse.install(self.problem.solver)
             self._quantity_forms = {name: fem.form(f) for name, f in quantities.items()}
         else:
             self._set_up_cracks(crack_model, list(cracks), residual, quantities, state,
@@ -279,7 +293,8 @@ class SwellingProblem:
         self.bcs = self._crack_state_bcs()
         self.problem = xfem.NonlinearProblem(
             compiled_F, self.w, self.enrichment, J=compiled_J, bcs=self.bcs,
-            petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options)
+            petsc_options_prefix=self._petsc_options_prefix, petsc_options=self._petsc_options,
+            jacobian_reuse=self.jacobian_reuse)
         self.bcs = self.problem.bcs
         self._create_quantity_forms()
 
@@ -690,7 +705,7 @@ class SwellingProblem:
         converged = reason > 0 and finite
         margin = self.min_fluid_fraction() if converged else -np.inf
         return StepResult(bool(converged), int(iterations), snes_reason_name(reason),
-                          float(margin), history)
+                          float(margin), history, self.jacobian_reuse.assemblies)
 
     def accept(self) -> None:
         """Make the current state the last accepted one; add its inflow to the uptake.

@@ -21,7 +21,8 @@ state depends on the number of sub-steps that reach it, not on their size (the n
 channel fills within microseconds; docs/design.md, "The time loop's acceptance rules"), so no
 Δt would pass; the step after it is. A step with e > 2 × ``error_tolerance`` is retried smaller;
 otherwise the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does not grow after a
-step that needed more than ``easy_iterations`` Newton iterations, nor beyond ``max_step``.
+step that needed more than ``easy_iterations`` Newton iterations (with modified Newton, more
+Jacobians: its extra iterations with a kept Jacobian are cheap), nor beyond ``max_step``.
 
 The loop gives up with a :class:`TimeSteppingError` that says where it stuck when a step below
 ``min_step`` fails, after ``max_rejections`` rejections in a row, or when it stagnates:
@@ -66,7 +67,8 @@ class TimeStepping:
     cutback: float = 0.5
     """Factor on Δt after a failed step [-]."""
     easy_iterations: int = 5
-    """A step is easy when Newton needs at most this many iterations."""
+    """A step is easy when Newton needs at most this many iterations (with modified Newton:
+    Jacobians)."""
     equilibrium_tolerance: float = 1e-6
     """Stop once the load is held and max|μ − μ_ex| <= this × |μ₀ − μ_ex| [-]; 0 never stops."""
     error_tolerance: float = 2e-3
@@ -274,7 +276,8 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                 observe(record)
             bar.update(dt_try)
             dt = dt_try * factor
-            if result.iterations > stepping.easy_iterations:
+            work = result.iterations if result.jacobians is None else result.jacobians
+            if work > stepping.easy_iterations:
                 dt = min(dt, dt_try)
             dt = min(dt, stepping.max_step)
             if crack_growth is not None:

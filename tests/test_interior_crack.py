@@ -30,13 +30,13 @@ CRACKS = {
 def crack_potential_conditioning(problem) -> float:
     """Smallest over largest singular value of the Jacobian's block of the free μ_d dofs."""
     p = problem.problem
-    fem_petsc.assign(problem.w, p.x)
-    p._jacobian(p.solver, p.x, p.A, p.A)
+    A = fem_petsc.assemble_matrix(p.J, bcs=p.bcs)
+    A.assemble()
     _, crack_dofs = problem.space.collapsed(2)
     held = np.concatenate([bc.dof_indices()[0] for bc in p.bcs])
     free = np.setdiff1d(crack_dofs, held).astype(np.int32)
     is_free = PETSc.IS().createGeneral(free)
-    block = p.A.createSubMatrix(is_free, is_free).convert("dense").getDenseArray()
+    block = A.createSubMatrix(is_free, is_free).convert("dense").getDenseArray()
     s = np.linalg.svd(block, compute_uv=False)
     return float(s[-1] / s[0])
 

@@ -17,6 +17,7 @@ def swollen_bead():
     """The bead after one large step: μ from μ₀ to 0 on the surface, Δt = 5 s (J up to 1.08)."""
     study = BeadStudy(geometry=BeadGeometry(surface_size=0.04, interior_size=0.08))
     problem, _, _ = create_bead_problem(study, MPI.COMM_SELF, petsc_options=TIGHT)
+    problem.jacobian_reuse.max_contraction = 0.0  # full Newton: its order tests the tangent
     iterates = []
     problem.snes.setMonitor(
         lambda snes, it, norm: iterates.append(snes.getSolution().array_r.copy()))

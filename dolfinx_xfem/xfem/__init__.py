@@ -46,7 +46,9 @@ from dolfinx_xfem.xfem.growth import (
     segment_distance,
 )
 from dolfinx_xfem.xfem.history import InterfaceHistory
+from dolfinx_xfem.xfem.layout import CompressedLayout
 from dolfinx_xfem.xfem.matrices import create_matrix
+from dolfinx_xfem.xfem.newton import JacobianReuse
 from dolfinx_xfem.xfem.output import (
     SplitVTXWriter,
     create_split_grid,
@@ -73,6 +75,7 @@ __all__ = [
     "Checkpoint",
     "CheckpointError",
     "CompiledForm",
+    "CompressedLayout",
     "CrackEvent",
     "CrackGrowth",
     "Crack",
@@ -84,6 +87,7 @@ __all__ = [
     "GrowthCriterion",
     "GrowthResult",
     "InterfaceHistory",
+    "JacobianReuse",
     "NonlinearProblem",
     "NonlocalAverage",
     "QuadratureEvaluator",

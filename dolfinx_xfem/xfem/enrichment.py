@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.cut import CutData
-from dolfinx_xfem.xfem.parallel import collective_errors
+from dolfinx_xfem.xfem.parallel import any_rank, collective_errors
 from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
 
 import numpy as np
@@ -25,7 +25,7 @@ import numpy as np
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["Enrichment", "reference_coordinates"]
+__all__ = ["Enrichment", "reference_coordinates", "zero_condition"]
 
 
 def reference_coordinates(cell_vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -45,6 +45,8 @@ class Enrichment:
         shifts: per XFEM cell, per piece, per enriched field: (H_piece − H(x_i)) for the
             cell's nodes in element order, 0 for nodes that are not enriched.
         active: per enriched field, a bool array over the field's local nodes.
+        crack_field_active: per crack field, a bool array over its local nodes: those on the
+            cells that hold crack segments.
         node_side: per enriched field, H(x_i) of the field's local nodes (0 or 1).
         bcs: Dirichlet conditions fixing to zero the enriched unknowns of the other nodes, and
             the crack fields' unknowns away from the cracks.
@@ -69,6 +71,7 @@ class Enrichment:
         side = cut.cell_side
         crack_cells = cut.crack_cells
         self.active, self.node_side, self._dofmaps, self.bcs = [], [], [], []
+        self.crack_field_active = []
         nonzero_cells = np.zeros(num_cells, dtype=bool)
         nonzero_by_field, node_crack = [], []
         for field in space.enriched:
@@ -84,23 +87,24 @@ class Enrichment:
             supported = np.zeros(len(x), dtype=bool)
             np.logical_or.at(supported, dofmap[nonzero], True)
             # The rule is (candidate on some rank) and (supported on some rank).
-            active = (self._reduce_over_ranks(V, candidate)
-                      & self._reduce_over_ranks(V, supported))
+            active = (any_rank(V.dofmap.index_map, candidate)
+                      & any_rank(V.dofmap.index_map, supported))
             self.active.append(active)
             self.node_side.append(H)
             self._dofmaps.append(dofmap)
             nonzero_cells |= np.any(nonzero & active[dofmap], axis=1)
             nonzero_by_field.append(nonzero)
             node_crack.append(crack_of)
-            self.bcs.append(self._zero_inactive(space, space.enriched_subspace(field), ~active))
+            self.bcs.append(zero_condition(space, space.enriched_subspace(field), ~active))
         for field in space.crack_fields:
             # A crack field lives on the nodes of the cells that hold crack segments.
             V, _ = space.collapsed(field)
             on_crack = np.zeros(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
                                 dtype=bool)
             on_crack[V.dofmap.list[cut.segment_cell].ravel()] = True
-            on_crack = self._reduce_over_ranks(V, on_crack)
-            self.bcs.append(self._zero_inactive(space, field, ~on_crack))
+            on_crack = any_rank(V.dofmap.index_map, on_crack)
+            self.crack_field_active.append(on_crack)
+            self.bcs.append(zero_condition(space, field, ~on_crack))
         self.xfem_cells = np.nonzero(nonzero_cells[:num_owned])[0].astype(np.int32)
         self.xfem_cell_marker = nonzero_cells  # owned and ghost cells
         # Local refusals (cracks too close): agreed over the ranks, raised on every one.
@@ -149,26 +153,6 @@ class Enrichment:
             s = np.clip((x - a) @ e / max(e @ e, 1e-300), 0.0, 1.0)
             on |= np.linalg.norm(a + s[:, None] * e - x, axis=1) <= cut.tolerance
         return on
-
-    @staticmethod
-    def _reduce_over_ranks(V, flags: np.ndarray) -> np.ndarray:
-        """Logical OR of a node flag over all ranks that hold the node."""
-        vec = dolfinx.la.vector(V.dofmap.index_map, 1)
-        vec.array[:] = flags.astype(np.float64)
-        vec.scatter_reverse(dolfinx.la.InsertMode.add)
-        vec.scatter_forward()
-        return vec.array > 0.5
-
-    @staticmethod
-    def _zero_inactive(space, subspace: int, inactive: np.ndarray):
-        W = space.function_space
-        V, to_parent = space.collapsed(subspace)
-        bs = V.dofmap.index_map_bs
-        nodes = np.nonzero(inactive)[0]
-        collapsed = (nodes[:, None] * bs + np.arange(bs)).ravel().astype(np.int32)
-        parent = to_parent[collapsed]
-        zero = fem.Function(V)
-        return fem.dirichletbc(zero, [parent, collapsed], W.sub(subspace))
 
     def _build_pieces(self, mesh, split: np.ndarray) -> None:
         cut = self.cut
@@ -267,3 +251,14 @@ class Enrichment:
     def num_enriched_nodes(self) -> list[int]:
         """Local (owned and ghost) enriched nodes per enriched field."""
         return [int(a.sum()) for a in self.active]
+
+
+def zero_condition(space: EnrichedFunctionSpace, subspace: int, nodes: np.ndarray):
+    """A Dirichlet condition holding sub-space ``subspace`` at 0 on ``nodes`` (a node marker)."""
+    W = space.function_space
+    V, to_parent = space.collapsed(subspace)
+    bs = V.dofmap.index_map_bs
+    nodes = np.nonzero(nodes)[0]
+    collapsed = (nodes[:, None] * bs + np.arange(bs)).ravel().astype(np.int32)
+    zero = fem.Function(V)
+    return fem.dirichletbc(zero, [to_parent[collapsed], collapsed], W.sub(subspace))

@@ -13,12 +13,17 @@ non-zeros that can ever be non-zero, and a direct solver factorises them all.
 
 Assembling into it needs ``MAT_IGNORE_ZERO_ENTRIES`` (set here): dolfinx inserts the whole
 element matrix of a plain cell, whose enriched blocks are exact zeros.
+
+With a :class:`~dolfinx_xfem.xfem.layout.CompressedLayout` the matrix has rows only for the
+layout's unknowns: its local-to-global map sends the other dofs to −1, so dolfinx's assembly
+on the full space drops their entries.
 """
 
 from __future__ import annotations
 
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
+from dolfinx_xfem.xfem.layout import CompressedLayout
 from dolfinx_xfem.xfem.parallel import collective_errors
 
 import numpy as np
@@ -42,7 +47,8 @@ def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
     return np.hstack(blocks).astype(np.int32)
 
 
-def create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None = None) -> PETSc.Mat:
+def create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None = None,
+                  layout: CompressedLayout | None = None) -> PETSc.Mat:
     """An AIJ matrix for bilinear forms on ``enrichment``'s space, with the pruned pattern.
 
     Args:
@@ -52,11 +58,13 @@ def create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None = None) 
             alone). A wider set (:func:`reserve_cells`) lets the matrix serve later crack
             states whose XFEM cells it still covers, without a new matrix or a new analysis
             of its pattern by a direct solver.
+        layout: number the rows and columns by this layout's unknowns (default: every dof of
+            the space); its kept dofs must include those of the full cells.
 
     Timed as ``~XFEM: create matrix``.
     """
     with dolfinx.common.Timer("~XFEM: create matrix"):
-        return _create_matrix(enrichment, full_cells)
+        return _create_matrix(enrichment, full_cells, layout)
 
 
 def reserve_cells(enrichment: Enrichment, layers: int = 2) -> np.ndarray:
@@ -84,7 +92,8 @@ def covers(full_cells: np.ndarray, enrichment: Enrichment) -> bool:
     return bool(comm.allreduce(bool(np.all(full_cells[xfem])), op=MPI.LAND))
 
 
-def _create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None) -> PETSc.Mat:
+def _create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None,
+                   layout: CompressedLayout | None) -> PETSc.Mat:
     space = enrichment.space
     W = space.function_space
     mesh = W.mesh
@@ -103,13 +112,17 @@ def _create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None) -> PET
     xfem_cells = np.nonzero(full_cells)[0].astype(np.int32)
     standard = [f for f in range(space.num_fields) if f not in space.crack_fields]
     imap = W.dofmap.index_map
-    blocks = list(_cell_dofs(space, standard, plain_cells)) + [
-        W.dofmap.cell_dofs(cell).astype(np.int32) for cell in xfem_cells]
-    diagonal = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+    renumber = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+    if layout is not None:
+        imap, renumber = layout.index_map, layout.full_to_local
+    # Per cell its dofs in the matrix's local numbering; a layout drops the zero ones (−1).
+    full_blocks = (renumber[W.dofmap.cell_dofs(cell)] for cell in xfem_cells)
+    blocks = list(renumber[_cell_dofs(space, standard, plain_cells)]) + [
+        dofs[dofs >= 0] for dofs in full_blocks]
     pattern = dolfinx.cpp.la.SparsityPattern(mesh.comm, [imap, imap], [1, 1])
     for dofs in blocks:
         pattern.insert(dofs, dofs)
-    pattern.insert_diagonal(diagonal)
+    pattern.insert_diagonal(np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32))
     pattern.finalize()
     A = dolfinx.cpp.la.petsc.create_matrix(mesh.comm, pattern)
     # Fill the whole pattern once, so that it stays the matrix's structure: AIJ assembly drops
@@ -126,4 +139,7 @@ def _create_matrix(enrichment: Enrichment, full_cells: np.ndarray | None) -> PET
                    np.zeros(len(columns)), addv=PETSc.InsertMode.ADD_VALUES)
     A.assemble()
     A.setOption(PETSc.Mat.Option.IGNORE_ZERO_ENTRIES, True)
+    if layout is not None:
+        lgmap = layout.lgmap()
+        A.setLGMap(lgmap, lgmap)
     return A

@@ -1,17 +1,23 @@
-"""Errors that can arise on some MPI ranks only, agreed over all ranks and raised on every one.
+"""What all MPI ranks must agree on: errors that arise on some ranks only, flags on shared dofs.
 
 A refusal that only the ranks holding a cell can see (a cell crossed twice by a crack, two
 cracks too close) or an I/O error on rank 0 must not leave the other ranks waiting in the next
 collective call: :func:`collective_errors` wraps such a block, which must itself hold no
 collective call, and at its end all ranks learn whether any rank failed and raise the same
-error.
+error. :func:`any_rank` agrees a flag on the dofs that several ranks hold.
 """
 
 from __future__ import annotations
 
+from dolfinx_xfem._dolfinx import import_dolfinx
+
 import contextlib
 
-__all__ = ["collective_errors"]
+import numpy as np
+
+dolfinx = import_dolfinx()
+
+__all__ = ["any_rank", "collective_errors"]
 
 _AGREED = (ValueError, RuntimeError, OSError, NotImplementedError)
 
@@ -39,3 +45,12 @@ def collective_errors(comm):
     if issubclass(kind, OSError):
         kind = OSError  # the errno of another rank's error means nothing here
     raise kind(message) from error
+
+
+def any_rank(index_map, flags: np.ndarray) -> np.ndarray:
+    """Per local (owned and ghost) index of ``index_map``: whether any rank holding it flags it."""
+    vec = dolfinx.la.vector(index_map, 1)
+    vec.array[:] = flags.astype(np.float64)
+    vec.scatter_reverse(dolfinx.la.InsertMode.add)
+    vec.scatter_forward()
+    return vec.array > 0.5

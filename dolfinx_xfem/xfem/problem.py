@@ -1,17 +1,21 @@
-"""A nonlinear problem on an enriched space whose cracks can change: SNES with its own matrix.
+"""A nonlinear problem on an enriched space whose cracks can change: SNES on the live unknowns.
 
-The matrix keeps the couplings of the cells around the cracks too (two layers by default), so
-that a crack state whose XFEM cells stay within them reuses it: no new matrix, and a direct
-solver keeps its analysis of the pattern.
+SNES sees only the unknowns of a :class:`~dolfinx_xfem.xfem.layout.CompressedLayout`: the
+standard fields, and the enriched copies and crack fields on the nodes of the cells around the
+cracks (two layers by default). A crack state whose XFEM cells stay within them reuses the
+layout and the matrix: no new matrix, and a direct solver keeps its analysis of the pattern.
+The dofs that are zero by construction have no rows and are never lifted; the spare ones of
+the layout that a crack state does not use are held at 0 by rows of the matrix.
 
 :class:`NonlinearProblem` is what :class:`dolfinx.fem.petsc.NonlinearProblem` is for a plain
 space, for compiled XFEM forms: it owns the residual and Jacobian Forms of the current crack
 state, a Jacobian matrix without the structural zeros of enriched and crack fields
 (:func:`~dolfinx_xfem.xfem.matrices.create_matrix`), the Dirichlet conditions (the user's and
-the enrichment's), and a SNES solver. :meth:`NonlinearProblem.update` moves it to a new crack
-state without any compilation and keeps the unknowns: enriched dofs that become active start
-at 0 (so the field is unchanged), crack-field dofs that become active take values the caller
-gives.
+the enrichment's), and a SNES solver, optionally with modified Newton
+(:class:`~dolfinx_xfem.xfem.newton.JacobianReuse`). :meth:`NonlinearProblem.update` moves it
+to a new crack state without any compilation and keeps the unknowns: enriched dofs that
+become active start at 0 (so the field is unchanged), crack-field dofs that become active take
+values the caller gives.
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.forms import CompiledForm, compile_form, create_form
+from dolfinx_xfem.xfem.layout import CompressedLayout
 from dolfinx_xfem.xfem.matrices import covers, create_matrix, reserve_cells
+from dolfinx_xfem.xfem.newton import JacobianReuse
 
 from collections.abc import Callable, Sequence
 
@@ -45,14 +51,20 @@ class NonlinearProblem:
         bcs: Dirichlet conditions of this crack state (the enrichment's are added).
         petsc_options_prefix: PETSc prefix of the solver, its matrix and vectors.
         petsc_options: SNES/KSP/PC options, set under the prefix.
-        reserve_layers: layers of cells around the XFEM cells that the matrix keeps couplings
-            for, so that it serves later crack states in them (0: the XFEM cells only).
+        reserve_layers: layers of cells around the XFEM cells that the unknowns and the
+            matrix are made for, so that they serve later crack states in them (0: the active
+            dofs and the XFEM cells only).
+        jacobian_reuse: modified Newton's rule (default: full Newton).
+
+    Attributes:
+        bcs: the crack state's Dirichlet conditions, the user's and the enrichment's.
+        layout: the unknowns SNES solves for; ``x``, ``b`` and ``A`` are numbered by it.
     """
 
     def __init__(self, F: CompiledForm, u: fem.Function, enrichment: Enrichment, *,
                  J: CompiledForm | None = None, bcs: Sequence[fem.DirichletBC] = (),
                  petsc_options_prefix: str, petsc_options: dict | None = None,
-                 reserve_layers: int = 2):
+                 reserve_layers: int = 2, jacobian_reuse: JacobianReuse | None = None):
         if not petsc_options_prefix:
             raise ValueError("NonlinearProblem needs a non-empty petsc_options_prefix")
         if u.function_space is not F.space.function_space:
@@ -63,17 +75,14 @@ class NonlinearProblem:
         self.compiled_J = J if J is not None else compile_form(
             ufl.derivative(F.ufl_form, u), F.space, histories=F.histories)
         V = u.function_space
-        self.b = fem_petsc.create_vector(V)
-        self.x = fem_petsc.create_vector(V)
-        self.b.setOptionsPrefix(f"{petsc_options_prefix}b_")
-        self.x.setOptionsPrefix(f"{petsc_options_prefix}x_")
+        self._b_full = fem_petsc.create_vector(V)
         self.solver = PETSc.SNES().create(V.mesh.comm)
         self.solver.setOptionsPrefix(petsc_options_prefix)
         self._prefix = petsc_options_prefix
         self.reserve_layers = reserve_layers
-        self.A = None
+        self.jacobian_reuse = jacobian_reuse
+        self.A = self.x = self.b = self.layout = None
         self.update(enrichment, bcs)
-        self.solver.setFunction(self._residual, self.b)
         options = PETSc.Options()
         options.prefixPush(petsc_options_prefix)
         for key, value in (petsc_options or {}).items():
@@ -104,6 +113,7 @@ class NonlinearProblem:
         self.F = create_form(self.compiled_F, enrichment)
         self.J = create_form(self.compiled_J, enrichment)
         self.bcs = list(bcs) + list(enrichment.bcs)
+        self._user_bcs = list(bcs)
         # Enriched dofs that are no longer enriched go to 0, newly enriched ones are 0 already.
         for bc in enrichment.bcs:
             bc.set(self.u.x.array)
@@ -113,33 +123,68 @@ class NonlinearProblem:
             if freed.size:
                 self.u.x.array[freed] = crack_field_values(freed)
         self.u.x.scatter_forward()
-        # The matrix is made for the cells around the cracks too; while the cracks stay within
-        # them it serves unchanged, and a direct solver keeps its analysis of the pattern.
-        if self.A is not None and covers(self._full_cells, enrichment):
-            return
-        if self.A is not None:
-            self.A.destroy()
+        # Unknowns and matrix are made for the cells around the cracks too; while the cracks
+        # stay within them they serve unchanged, and a direct solver keeps its analysis.
+        if self.layout is None or not (covers(self._full_cells, enrichment)
+                                       and self.layout.serves(enrichment)):
+            self._new_layout(enrichment)
+        self._assembly_bcs = self._user_bcs + self.layout.held_bcs(enrichment)
+
+    def _new_layout(self, enrichment: Enrichment) -> None:
+        """New unknowns, vectors and matrix for the cells around ``enrichment``'s cracks."""
+        resized = self.layout is not None
+        for obj in (self.A, self.x, self.b):
+            if obj is not None:
+                obj.destroy()
         self._full_cells = reserve_cells(enrichment, self.reserve_layers)
-        self.A = create_matrix(enrichment, self._full_cells)
+        self.layout = CompressedLayout(enrichment,
+                                       self._full_cells if self.reserve_layers > 0 else None)
+        self.A = create_matrix(enrichment, self._full_cells, self.layout)
         self.A.setOptionsPrefix(f"{self._prefix}A_")
+        self.x, self.b = self.layout.create_vector(), self.layout.create_vector()
+        self.x.setOptionsPrefix(f"{self._prefix}x_")
+        self.b.setOptionsPrefix(f"{self._prefix}b_")
+        if resized:  # SNES and its KSP drop their work vectors and factors of the old size
+            self.solver.reset()
+        self.solver.setFunction(self._residual, self.b)
         self.solver.setJacobian(self._jacobian, self.A)
 
+    def _to_full(self, x: PETSc.Vec) -> None:
+        """Set ``u`` from the compressed unknowns (its other dofs are 0 or held)."""
+        self.u.x.array[self.layout.owned_dofs] = x.array_r
+        self.u.x.scatter_forward()
+
     def _residual(self, snes, x, b):
-        fem_petsc.assemble_residual(snes, x, b, self.u, self.F, self.J, self.bcs)
+        with dolfinx.common.Timer("~XFEM: assemble residual"):
+            self._to_full(x)
+            b_full, u = self._b_full, self.u.x.petsc_vec
+            with b_full.localForm() as local:
+                local.set(0.0)
+            fem_petsc.assemble_vector(b_full, self.F)
+            # Only the user's conditions are lifted: the enrichment's are zero by construction.
+            fem_petsc.apply_lifting(b_full, [self.J], bcs=[self._user_bcs], x0=[u], alpha=-1.0)
+            b_full.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            fem_petsc.set_bc(b_full, self._assembly_bcs, x0=u, alpha=-1.0)
+            b.array[:] = b_full.array_r[self.layout.owned_dofs]
 
     def _jacobian(self, snes, x, A, P):
-        fem_petsc.assemble_jacobian(snes, x, A, P, self.u, self.J, None, self.bcs)
+        if self.jacobian_reuse is not None and not self.jacobian_reuse.needs_assembly(snes):
+            return
+        with dolfinx.common.Timer("~XFEM: assemble Jacobian"):
+            self._to_full(x)
+            A.zeroEntries()
+            fem_petsc.assemble_matrix(A, self.J, bcs=self._assembly_bcs, diag=1.0)
+            A.assemble()
 
     def solve(self) -> fem.Function:
         """Run Newton from the current ``u``; ``u`` holds the result (check the SNES reason)."""
-        fem_petsc.assign(self.u, self.x)
+        self.x.array[:] = self.u.x.array[self.layout.owned_dofs]
         self.solver.solve(None, self.x)
-        self.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        fem_petsc.assign(self.x, self.u)
+        self._to_full(self.x)
         return self.u
 
     def __del__(self):
-        for obj in (getattr(self, name, None) for name in ("solver", "A", "b", "x")):
+        for obj in (getattr(self, name, None) for name in ("solver", "A", "b", "x", "_b_full")):
             if obj is not None:
                 obj.destroy()
 

@@ -1,0 +1,141 @@
+"""Modified Newton (xfem.JacobianReuse) gives the steps of full Newton, to the nonlinear tolerance.
+
+For the plain bead, the cracked bead and the cohesive strip (through the softening of its law),
+the same step is solved from the same state with full Newton (max_contraction = 0) and with
+the default rule. Both end within SNES's tolerances; how far each is from the exact solution
+is, to first order, its Newton correction δ = J(x)⁻¹ F(x), computed here independently of the
+solver (plain dolfinx assembly on the full space, a fresh LU). So the two results must agree
+to ‖δ_full‖ + ‖δ_modified‖; the factor 2 in the bound covers the second-order term, and
+snes_rtol ‖Δw‖ (Δw the step's change) the resolution that the relative tolerance itself
+gives the solution, where δ is round-off.
+"""
+
+import dolfinx_xfem as dx
+from dolfinx_xfem import xfem
+from dolfinx_xfem.bead import BeadCrack, BeadCracks, BeadStudy, create_bead_problem
+from dolfinx_xfem.meshes import BeadGeometry
+
+import dataclasses
+
+import numpy as np
+import pytest
+from test_cohesive_strip import G_C, TAU, E, Strip, path
+
+dolfinx = dx.import_dolfinx()
+from dolfinx import fem  # noqa: E402
+from dolfinx.fem import petsc as fem_petsc  # noqa: E402
+from mpi4py import MPI  # noqa: E402
+from petsc4py import PETSc  # noqa: E402
+
+GEOMETRY = BeadGeometry(surface_size=0.04, interior_size=0.08)
+
+RTOL = 1e-10  # snes_rtol of the bead's defaults and of the strip
+
+
+def agreement_bound(corrections, change) -> float:
+    """The bound of the module docstring, from ‖δ‖ of both results and ‖Δw‖_∞."""
+    return 2.0 * sum(corrections) + RTOL * change
+
+
+def newton_correction(residual, jacobian, u, bcs) -> float:
+    """‖J(u)⁻¹ F(u)‖_∞ with plain dolfinx assembly on u's whole space (held dofs as rows)."""
+    A = fem_petsc.assemble_matrix(jacobian, bcs=bcs)
+    A.assemble()
+    b = fem_petsc.assemble_vector(residual)
+    fem_petsc.apply_lifting(b, [jacobian], bcs=[bcs], x0=[u.x.petsc_vec], alpha=-1.0)
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    fem_petsc.set_bc(b, bcs, x0=u.x.petsc_vec, alpha=-1.0)
+    ksp = PETSc.KSP().create(u.function_space.mesh.comm)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    ksp.getPC().setType("lu")
+    ksp.getPC().setFactorSolverType("mumps")
+    delta = b.duplicate()
+    ksp.solve(b, delta)
+    norm = delta.norm(PETSc.NormType.INFINITY)
+    for obj in (ksp, A, b, delta):
+        obj.destroy()
+    return norm
+
+
+def bead(cracked: bool):
+    study = BeadStudy(geometry=GEOMETRY)
+    if cracked:
+        g = study.geometry
+        study = dataclasses.replace(study, cracks=BeadCracks(
+            initial=[BeadCrack(45.0, g.outer_radius - g.inner_radius)], pre_softened=True,
+            contact_stiffness=1e4))
+    problem, _, _ = create_bead_problem(study, MPI.COMM_WORLD)
+    return problem
+
+
+def gel_forms(problem):
+    if problem.crack_model is None:
+        return fem.form(problem.residual), fem.form(problem.jacobian)
+    return problem.problem.F, problem.problem.J
+
+
+@pytest.mark.parametrize("cracked", [False, True], ids=["bead", "cracked bead"])
+def test_bead_steps_agree_with_full_newton(cracked):
+    problem = bead(cracked)
+    residual, jacobian = gel_forms(problem)
+    # Steps of the ramp and one past it, each from the state the full-Newton step reached.
+    jacobians = {"modified": 0, "full": 0}
+    for t, dt in ((0.05, 0.05), (0.3, 0.25), (1.2, 0.9)):
+        problem.boundary_chemical_potential.value = problem.initial_chemical_potential * (
+            1.0 - min(t, 1.0))
+        results, states = {}, {}
+        start = problem.w_n.x.array.copy()
+        for name, contraction in (("modified", 0.1), ("full", 0.0)):
+            problem.jacobian_reuse.max_contraction = contraction
+            results[name] = problem.solve_step(dt)
+            states[name] = problem.w.x.array.copy()
+            assert results[name].accepted, (name, t, results[name].reason)
+            reuse = problem.jacobian_reuse
+            corrections = newton_correction(residual, jacobian, problem.w, problem.bcs)
+            results[name] = (results[name], reuse.assemblies, reuse.reuses, corrections)
+        difference = problem.mesh.comm.allreduce(
+            float(np.max(np.abs(states["modified"] - states["full"]))), op=MPI.MAX)
+        (rm, am, um, dm), (rf, af, _, df) = results["modified"], results["full"]
+        print(f"t = {t}: modified {rm.iterations} its ({am} Jacobians, {um} reused), full "
+              f"{rf.iterations} its ({af}); |w_mod - w_full| = {difference:.2e}, Newton "
+              f"corrections {dm:.2e} / {df:.2e}")
+        change = problem.mesh.comm.allreduce(
+            float(np.max(np.abs(states["full"] - start))), op=MPI.MAX)
+        assert difference <= agreement_bound((dm, df), change)
+        jacobians["modified"] += am
+        jacobians["full"] += af
+        problem.accept()
+    assert jacobians["modified"] < jacobians["full"]  # the point of it: fewer Jacobians
+
+
+def test_cohesive_strip_through_softening_agrees_with_full_newton():
+    full, modified = Strip(2), Strip(2)
+    modified.problem.jacobian_reuse = xfem.JacobianReuse(0.1)
+    peak_opening = 0.6 * G_C / TAU
+    deltas = path(peak_opening + TAU / E, steps_per_mm=4000)[::4]
+    forces, fallbacks, worst = [], 0, 0.0
+    for delta in deltas:
+        # each step from the same state and history (full Newton's)
+        start, history = full.w.x.array.copy(), full.history.values.copy()
+        force, _ = full.step(delta)
+        modified.w.x.array[:] = start
+        modified.history.values[:] = history
+        modified.history.sync()
+        modified.step(delta)
+        reuse = modified.problem.jacobian_reuse
+        fallbacks += reuse.assemblies > 1
+        forces.append(force)
+        difference = full.mesh.comm.allreduce(
+            float(np.max(np.abs(full.w.x.array - modified.w.x.array))), op=MPI.MAX)
+        change = full.mesh.comm.allreduce(float(np.max(np.abs(full.w.x.array - start))),
+                                          op=MPI.MAX)
+        bound = agreement_bound([newton_correction(s.problem.F, s.problem.J, s.w, s.problem.bcs)
+                                 for s in (full, modified)], change)
+        worst = max(worst, difference / bound) if bound > 0 else worst
+        assert difference <= bound, (delta, difference, bound)
+    softening = np.diff(forces) < 0
+    print(f"\n{len(deltas)} steps, {softening.sum()} softening; modified Newton fell back to "
+          f"a new Jacobian in {fallbacks}; worst difference / bound {worst:.2f}")
+    assert softening.sum() >= 3  # the law softened in the steps compared
+    assert fallbacks >= 1  # and the fallback was needed somewhere
