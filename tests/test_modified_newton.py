@@ -1,10 +1,12 @@
 """Modified Newton (xfem.JacobianReuse) gives the steps of full Newton, to the nonlinear tolerance.
 
-For the plain bead, the cracked bead and the cohesive strip (through the softening of its law),
-the same step is solved from the same state with full Newton (max_contraction = 0) and with
-the default rule. Both end within SNES's tolerances; how far each is from the exact solution
-is, to first order, its Newton correction δ = J(x)⁻¹ F(x), computed here independently of the
-solver (plain dolfinx assembly on the full space, a fresh LU). So the two results must agree
+For the plain bead, the cracked bead, the cohesive strip (through the softening of its law)
+and a gel square with a fresh cohesive crack in contact (where a kept Jacobian raises the
+residual and its iterate must be undone), the same step is solved from the same state with
+full Newton (max_contraction = 0) and with the default rule. Both end within SNES's
+tolerances; how far each is from the exact solution is, to first order, its Newton correction
+δ = J(x)⁻¹ F(x), computed here independently of the solver (plain dolfinx assembly on the full
+space, a fresh LU). So the two results must agree
 to ‖δ_full‖ + ‖δ_modified‖; the factor 2 in the bound covers the second-order term, and
 snes_rtol ‖Δw‖ (Δw the step's change) the resolution that the relative tolerance itself
 gives the solution, where δ is round-off.
@@ -20,6 +22,7 @@ import dataclasses
 import numpy as np
 import pytest
 from test_cohesive_strip import G_C, TAU, E, Strip, path
+from test_compressed_layout import gel_square
 
 dolfinx = dx.import_dolfinx()
 from dolfinx import fem  # noqa: E402
@@ -112,6 +115,7 @@ def test_bead_steps_agree_with_full_newton(cracked):
 def test_cohesive_strip_through_softening_agrees_with_full_newton():
     full, modified = Strip(2), Strip(2)
     modified.problem.jacobian_reuse = xfem.JacobianReuse(0.1)
+    modified.problem.jacobian_reuse.attach(modified.problem.solver)
     peak_opening = 0.6 * G_C / TAU
     deltas = path(peak_opening + TAU / E, steps_per_mm=4000)[::4]
     forces, fallbacks, worst = [], 0, 0.0
@@ -139,3 +143,30 @@ def test_cohesive_strip_through_softening_agrees_with_full_newton():
           f"a new Jacobian in {fallbacks}; worst difference / bound {worst:.2f}")
     assert softening.sum() >= 3  # the law softened in the steps compared
     assert fallbacks >= 1  # and the fallback was needed somewhere
+
+
+def test_a_kept_jacobian_that_raises_the_residual_is_undone():
+    """Without the undo, modified Newton cycled here for 20 iterations (full Newton: 7)."""
+    problem = gel_square()
+    residual, jacobian = gel_forms(problem)
+    mu0 = problem.initial_chemical_potential
+    undone = 0
+    for k, dt in enumerate((0.05, 0.1, 0.2)):
+        problem.boundary_chemical_potential.value = mu0 * (1.0 - 0.3 * (k + 1))
+        start = problem.w_n.x.array.copy()
+        states, corrections = {}, []
+        for contraction in (0.1, 0.0):
+            problem.jacobian_reuse.max_contraction = contraction
+            result = problem.solve_step(dt)
+            assert result.accepted, (contraction, result)
+            undone += problem.jacobian_reuse.undone
+            states[contraction] = problem.w.x.array.copy()
+            corrections.append(newton_correction(residual, jacobian, problem.w, problem.bcs))
+        comm = problem.mesh.comm
+        difference = comm.allreduce(float(np.max(np.abs(states[0.1] - states[0.0]))),
+                                    op=MPI.MAX)
+        change = comm.allreduce(float(np.max(np.abs(states[0.0] - start))), op=MPI.MAX)
+        assert difference <= agreement_bound(corrections, change)
+        problem.accept()
+    print(f"\nkept-Jacobian iterations undone: {undone}")
+    assert undone >= 1

@@ -21,7 +21,7 @@ def test_xfem_plate_same_on_1_and_2_ranks():
 @pytest.mark.mpi
 @pytest.mark.parametrize("module", ["test_xfem_nonlinear.py", "test_xfem_forms.py",
                                     "test_xfem_interface.py", "test_cohesive_strip.py",
-                                    "test_xfem_averaging.py"])
+                                    "test_xfem_averaging.py", "test_compressed_layout.py"])
 def test_xfem_test_modules_on_2_ranks(module):
     """The XFEM test modules on COMM_WORLD, under `mpiexec -n 2 python -m pytest <module>`."""
     result = subprocess.run([*mpiexec(2), sys.executable, "-m", "pytest", "-q", "-p",

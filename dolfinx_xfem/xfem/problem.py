@@ -82,6 +82,8 @@ class NonlinearProblem:
         self.reserve_layers = reserve_layers
         self.jacobian_reuse = jacobian_reuse
         self.A = self.x = self.b = self.layout = None
+        if jacobian_reuse is not None:
+            jacobian_reuse.attach(self.solver)
         self.update(enrichment, bcs)
         options = PETSc.Options()
         options.prefixPush(petsc_options_prefix)
@@ -168,7 +170,7 @@ class NonlinearProblem:
             b.array[:] = b_full.array_r[self.layout.owned_dofs]
 
     def _jacobian(self, snes, x, A, P):
-        if self.jacobian_reuse is not None and not self.jacobian_reuse.needs_assembly(snes):
+        if self.jacobian_reuse is not None and not self.jacobian_reuse.assemble_next:
             return
         with dolfinx.common.Timer("~XFEM: assemble Jacobian"):
             self._to_full(x)
