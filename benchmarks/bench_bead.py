@@ -28,7 +28,10 @@ With ``--with-crack`` every size also runs with the paper's initial crack (45°,
 shell; the pre-existing crack of ``demos/demo_cracked_bead.py``: the ELP model by XFEM, a
 cohesive law fully softened, contact, the crack channel open to the bath): the table then gives,
 per size, the cracked run's time per step and Newton iterations per step as ratios to the
-uncracked run of the same size.
+uncracked run of the same size; ``x loop``, the ratio of the whole loops, is the cost of a
+simulated second of the cracked bead over that of the bead. ``unknowns`` is the size of the
+system SNES solves (the cracked bead's compressed layout), ``DOFs`` that of the dolfinx space.
+``--full-newton`` turns modified Newton off (``SwellingProblem.jacobian_reuse``), for comparison.
 
 Run it (from the checkout, with the project's venv)::
 
@@ -84,6 +87,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="also write the collected rows to this JSON file")
     parser.add_argument("--with-crack", action="store_true",
                         help="also run every size with the paper's initial crack and compare")
+    parser.add_argument("--full-newton", action="store_true",
+                        help="full Newton instead of the default modified Newton")
     parser.add_argument("--crack", action="store_true",
                         help="with --single: the bead with the initial crack")
     parser.add_argument("--single", type=float, default=None, metavar="H",
@@ -149,6 +154,8 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
         comm.Barrier()
         start = time.perf_counter()
         problem, _, _ = bead.create_bead_problem(with_crack(study, args.crack), comm)
+        if args.full_newton:
+            problem.jacobian_reuse.max_contraction = 0.0
         comm.Barrier()
         setup = time.perf_counter() - start
         setup_jit, setup_jit_calls = jit_timer.total, jit_timer.calls
@@ -168,6 +175,7 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
                                    [lambda record: step_ends.append(time.perf_counter())],
                                    progress=False)
         loop = time.perf_counter() - loop_start
+        unknowns = problem.snes.getSolution().getSize()  # the system SNES solved
     step_times = [b - a for a, b in zip([loop_start, *step_ends[:-1]], step_ends, strict=True)]
 
     max_over_ranks = {name: comm.allreduce(value, op=MPI.MAX) for name, value in {
@@ -188,6 +196,7 @@ def run_single(surface_size: float, args: argparse.Namespace) -> dict | None:
         "ranks": comm.size,
         "cells": num_cells,
         "dofs": num_dofs,
+        "unknowns": unknowns,
         "simulated_time_s": records[-1].time if records else 0.0,
         "steps": steps,
         "setup_s": max_over_ranks["setup_s"],
@@ -214,6 +223,8 @@ def run_size(case: tuple[float, bool], args: argparse.Namespace, ranks: int,
     command = [mpiexec, "-n", str(ranks), sys.executable, str(pathlib.Path(__file__).resolve()),
                "--single", repr(surface_size), "--interior-size", repr(args.interior_size),
                "--end-time", repr(args.end_time), "--ramp-time", repr(args.ramp_time)]
+    if args.full_newton:
+        command.append("--full-newton")
     if cracked:
         command.append("--crack")
     return _harness.run_child(command, tag=RESULT_TAG,
@@ -234,17 +245,20 @@ _RUN = [  # header, row key or function of (row, baseline row), format
     ("RSS [MiB]", "peak_rss_mib_max", "{:.0f}"),
 ]
 _RATIOS = [
+    ("KiB/DOF", lambda r, b: r["peak_rss_mib_max"] * 1024.0 / r["dofs"], "{:.2f}"),
     ("x DOFs", lambda r, b: r["dofs"] / b["dofs"], "{:.2f}"),
     ("x s/step", lambda r, b: r["step_s"] / b["step_s"], "{:.2f}"),
 ]
 COLUMNS = [_SIZE, ("cells", "cells", "{:d}"), _DOFS, *_RUN, *_RATIOS,
            ("x s/step/DOF", lambda r, b: (r["step_s"] / r["dofs"]) / (b["step_s"] / b["dofs"]),
             "{:.2f}")]
-CRACK_COLUMNS = [_SIZE, _DOFS, *[c for c in _RUN if c[0] not in ("mesh [s]", "JIT [s]")],
+CRACK_COLUMNS = [_SIZE, _DOFS, ("unknowns", "unknowns", "{:d}"),
+                 *[c for c in _RUN if c[0] not in ("mesh [s]", "JIT [s]")],
                  *_RATIOS,
                  ("x Newton/step", lambda r, b: r["newton_per_step"] / b["newton_per_step"],
                   "{:.2f}"),
-                 ("x steps", lambda r, b: r["steps"] / b["steps"], "{:.2f}")]
+                 ("x steps", lambda r, b: r["steps"] / b["steps"], "{:.2f}"),
+                 ("x loop", lambda r, b: r["loop_s"] / b["loop_s"], "{:.2f}")]
 
 
 def format_table(rows: list[dict]) -> str:
@@ -276,6 +290,7 @@ def main_parent(args: argparse.Namespace) -> int:
     print(f"bead benchmark: surface sizes {' '.join(f'{h:g}' for h in sizes)} mm, interior "
           f"size {args.interior_size:g} mm, {args.end_time:g} s simulated (ramp "
           f"{args.ramp_time:g} s), {ranks} MPI rank(s), JIT cache {args.jit_cache}, "
+          f"{'full' if args.full_newton else 'modified'} Newton, "
           f"source {_harness.source_version()}", flush=True)
     cases = [(h, cracked) for h in sizes for cracked in ((False, True) if args.with_crack
                                                           else (False,))]

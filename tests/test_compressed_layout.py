@@ -131,6 +131,10 @@ def test_compressed_steps_solve_the_full_system(reserve_layers):
         # is at that relative level of the step's change (a factor 10 for the conditioning)
         assert correction <= 1e-9 * change
         problem.accept()
+    # the library's timers are in dolfinx's list (dolfinx.common.list_timings)
+    for task in ("compute cut", "enrichment", "create form", "create matrix", "compressed layout",
+                 "update problem", "assemble residual", "assemble Jacobian"):
+        assert dolfinx.common.timing(f"~XFEM: {task}")[0] >= 1, task
     # the dofs zero by construction (dropped, or held as spare) stayed exactly zero
     assert np.all(problem.w.x.array[np.concatenate(
         [bc.dof_indices()[0] for bc in problem.enrichment.bcs])] == 0.0)

@@ -48,9 +48,15 @@ class CompressedLayout:
         full_to_global: per local dof of the full space, its global compressed index, −1 if
             dropped.
         index_map: the compressed numbering's IndexMap.
+
+    Timed as ``~XFEM: compressed layout``.
     """
 
     def __init__(self, enrichment: Enrichment, spare_cells: np.ndarray | None = None):
+        with dolfinx.common.Timer("~XFEM: compressed layout"):
+            self._build(enrichment, spare_cells)
+
+    def _build(self, enrichment: Enrichment, spare_cells: np.ndarray | None) -> None:
         space = enrichment.space
         W = space.function_space
         imap = W.dofmap.index_map

@@ -13,8 +13,8 @@ assembles anew otherwise. The fallback is safe:
 * if it even raised the residual, it is undone: the solve goes on with full Newton from the
   iterate before it. Far from the solution, where a cohesive law softens or contact changes,
   a stale Jacobian can carry the iterate into the wrong contact state, from which full
-  Newton then cycles between contact states (measured on a gel square with a fresh cohesive
-  crack: 20 iterations without convergence, where full Newton needs 7).
+  Newton can cycle between contact states (seen on a gel square with a fresh cohesive crack,
+  ``tests/test_modified_newton.py``).
 
 An unchanged matrix keeps its PETSc state, so the preconditioner (MUMPS's LU factors) is not
 set up again.

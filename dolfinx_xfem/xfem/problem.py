@@ -59,6 +59,11 @@ class NonlinearProblem:
     Attributes:
         bcs: the crack state's Dirichlet conditions, the user's and the enrichment's.
         layout: the unknowns SNES solves for; ``x``, ``b`` and ``A`` are numbered by it.
+
+    Timed as ``~XFEM: assemble residual`` and ``~XFEM: assemble Jacobian`` (the SNES
+    callbacks), ``~XFEM: update problem`` (:meth:`update`), and, inside, the cut-cell
+    machinery's own timers (``~XFEM: create form``, ``~XFEM: create matrix``, ``~XFEM:
+    compressed layout``); :func:`dolfinx.common.list_timings` lists them.
     """
 
     def __init__(self, F: CompiledForm, u: fem.Function, enrichment: Enrichment, *,

@@ -8,7 +8,8 @@ field. The shifted-Heaviside enrichment (docs/design.md)
 
 vanishes outside the cells next to a crack, so only those need special integration, and the
 sparsity never changes as cracks grow: enriched unknowns of nodes that are not enriched are
-fixed to zero by Dirichlet conditions. On a crack, the jump of the field is
+fixed to zero by Dirichlet conditions (and left out of the system the solver sees,
+:mod:`~dolfinx_xfem.xfem.layout`). On a crack, the jump of the field is
 [[u]] = Σ φ_i ũ_i, the enriched copy itself.
 """
 
