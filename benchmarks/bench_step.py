@@ -98,7 +98,8 @@ def _floors(problem, repeats: int) -> dict:
 
     result = {"residual_s": _median_time(lambda: snes.computeFunction(x, b), repeats, comm),
               "jacobian_s": _median_time(jacobian, repeats, comm),
-              "factorisation_s": _median_time(ksp.setUp, repeats, comm, prepare=jacobian),
+              "factorisation_s": _median_time(ksp.getPC().setUp, repeats, comm,
+                                              prepare=jacobian),
               "solve_s": _median_time(lambda: ksp.solve(b, y), repeats, comm)}
     y.destroy()
     return result
@@ -197,7 +198,8 @@ def main_parent(args: argparse.Namespace) -> int:
         ranks, lambda n: _harness.run_child(
             [mpiexec, "-n", str(n), sys.executable, str(pathlib.Path(__file__).resolve()),
              "--single", repr(args.size), "--repeats", str(args.repeats)],
-            tag=RESULT_TAG, label=f"{n} rank(s)", private_cache=False, numba=True),
+            tag=RESULT_TAG, label=f"{n} rank(s)", private_cache=False,
+            cache_prefix="bench_step_jit_", numba=True),
         lambda n: f"  running on {n} rank(s) ...")
     for row in rows:
         print("\n" + report(row))

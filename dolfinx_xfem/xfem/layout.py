@@ -66,7 +66,6 @@ class CompressedLayout:
         num_owned = imap.size_local
         num_local = num_owned + imap.num_ghosts
         self.space = space
-        self.spare_cells = spare_cells
         kept = np.zeros(num_local, dtype=bool)
         standard = [f for f in range(space.num_fields) if f not in space.crack_fields]
         for field in standard:

@@ -9,10 +9,12 @@ every solve it assembles the Jacobian; at a later iteration it keeps the last on
 previous iteration reduced the residual norm by at least the factor ``max_contraction``, and
 assembles anew otherwise. The fallback is safe:
 
-* once an iteration with a kept Jacobian falls short, the rest of the solve is full Newton;
-* if it even raised the residual, it is undone: the solve goes on with full Newton from the
-  iterate before it. Far from the solution, where a cohesive law softens or contact changes,
-  a stale Jacobian can carry the iterate into the wrong contact state, from which full
+* an iteration with a kept Jacobian that falls short is followed by a Newton iteration (a
+  new Jacobian at its result), and reuse starts again only after an iteration that
+  contracted;
+* one that even raised the residual is undone: the solve goes on with a Newton iteration from
+  the iterate before it. Far from the solution, where a cohesive law softens or contact
+  changes, a stale Jacobian can carry the iterate into the wrong contact state, from which
   Newton can cycle between contact states (seen on a gel square with a fresh cohesive crack,
   ``tests/test_modified_newton.py``).
 
@@ -58,7 +60,7 @@ class JacobianReuse:
         self.reuses = 0
         self.undone = 0
         self._previous_norm = np.inf
-        self._reused_last = self._full_newton = False
+        self._reused_last = False
         self._saved = None
         self.assemble_next = True
 
@@ -74,27 +76,23 @@ class JacobianReuse:
 
         If the last iteration, made with a kept Jacobian, raised the residual, its iterate is
         undone: the SNES's solution and residual go back to the iterate before it, from
-        which full Newton goes on.
+        which a Newton iteration goes on.
         """
         norm = snes.getFunctionNorm()
-        x, f = snes.getSolution(), snes.getFunction()[0]
         if iteration == 0:  # a new solve: its first Jacobian
             self.assemblies, self.reuses, self.undone = 1, 0, 0
             self._previous_norm = norm
-            self._reused_last = self._full_newton = False
-            self._remember(x, f)
+            self._reused_last = False
             self.assemble_next = True
             return
+        x, f = snes.getSolution(), snes.getFunction()[0]
         if self._reused_last and norm > self._previous_norm:
             self._saved[0].copy(x)
             self._saved[1].copy(f)
             snes.setFunctionNorm(self._previous_norm)
             norm = self._previous_norm
             self.undone += 1
-        contracted = norm <= self.max_contraction * self._previous_norm
-        if self._reused_last and not contracted:
-            self._full_newton = True  # the kept Jacobian fell short: full Newton from here
-        reuse = contracted and not self._full_newton
+        reuse = norm <= self.max_contraction * self._previous_norm
         self._previous_norm = norm
         self._reused_last = reuse
         if reuse:
