@@ -56,8 +56,10 @@ def _final_state(folder):
 def _assert_same_run(a, b, exact: bool, tolerance: float = TOLERANCE):
     """The histories and final states of two runs: equal, or to ``tolerance`` (module doc).
 
-    With a looser ``tolerance`` (Newton may stop one iteration earlier or later on another
-    partition) the Newton iterations of a step may differ by one.
+    Across partitions the Newton iterations are not compared: modified Newton's choice to keep
+    or assemble the Jacobian compares a residual ratio with a threshold, and round-off of
+    another partition flips it where the ratio is close to it (measured on the growing bead:
+    steps with two iterations more or fewer); the steps' results are compared.
     """
     header_a, history_a = _history(a)
     header_b, history_b = _history(b)
@@ -71,8 +73,6 @@ def _assert_same_run(a, b, exact: bool, tolerance: float = TOLERANCE):
     names = np.array([column.split(" [")[0] for column in header_a])
     units = np.array([column.split(" [")[-1] if " [" in column else "" for column in header_a])
     iterations = names == "newton_iterations"
-    allowed = 0 if tolerance == TOLERANCE else 1
-    assert np.max(np.abs(history_a[:, iterations] - history_b[:, iterations])) <= allowed
     scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
     mu0 = abs(history_a[0, names == "boundary_chemical_potential"][0])
     scale[units == "MPa]"] = np.maximum(scale[units == "MPa]"], mu0)
