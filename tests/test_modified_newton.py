@@ -170,3 +170,32 @@ def test_a_kept_jacobian_that_raises_the_residual_is_undone():
         problem.accept()
     print(f"\nkept-Jacobian iterations undone: {undone}")
     assert undone >= 1
+
+
+def test_kept_jacobian_only_while_it_can_converge_within_snes_max_it(monkeypatch):
+    """A slow kept-Jacobian rate that would not pass the test in time gets a new Jacobian.
+
+    With max_contraction = 0.9 and snes_max_it = 6 the large steps below converge; with the
+    iteration-budget rule switched off (the control) the last one runs out of iterations.
+    """
+    def steps(problem):
+        reasons = []
+        for t, dt in ((0.05, 0.05), (0.3, 0.25), (1.2, 0.9)):
+            problem.boundary_chemical_potential.value = problem.initial_chemical_potential * (
+                1.0 - min(t, 1.0))
+            reasons.append(problem.solve_step(dt).reason)
+        return reasons
+
+    def slow_bead():
+        problem, _, _ = create_bead_problem(BeadStudy(geometry=GEOMETRY), MPI.COMM_WORLD,
+                                            petsc_options={"snes_max_it": 6,
+                                                           "snes_rtol": 1e-12})
+        problem.jacobian_reuse.max_contraction = 0.9
+        return problem
+
+    guarded = steps(slow_bead())
+    monkeypatch.setattr(xfem.JacobianReuse, "_converges_in_time", lambda *args: True)
+    unguarded = steps(slow_bead())
+    print(f"\nwith the rule: {guarded}\nwithout: {unguarded}")
+    assert all(r.startswith("CONVERGED") for r in guarded)
+    assert unguarded[-1] == "DIVERGED_MAX_IT"

@@ -6,8 +6,9 @@ nearly as well, and its factorisation is reused for the price of two triangular 
 :class:`JacobianReuse` decides at the start of each iteration of a PETSc SNES (``newtonls``,
 through its update callback) and the Jacobian callback follows: at the first iteration of
 every solve it assembles the Jacobian; at a later iteration it keeps the last one if the
-previous iteration reduced the residual norm by at least the factor ``max_contraction``, and
-assembles anew otherwise. The fallback is safe:
+previous iteration reduced the residual norm by at least the factor ``max_contraction`` and
+that rate, kept up, passes SNES's residual test before its last iteration (``snes_max_it``),
+and assembles anew otherwise. The fallback is safe:
 
 * an iteration with a kept Jacobian that falls short is followed by a Newton iteration (a
   new Jacobian at its result), and reuse starts again only after an iteration that
@@ -81,6 +82,7 @@ class JacobianReuse:
         norm = snes.getFunctionNorm()
         if iteration == 0:  # a new solve: its first Jacobian
             self.assemblies, self.reuses, self.undone = 1, 0, 0
+            self._first_norm = norm
             self._previous_norm = norm
             self._reused_last = False
             self.assemble_next = True
@@ -92,7 +94,8 @@ class JacobianReuse:
             snes.setFunctionNorm(self._previous_norm)
             norm = self._previous_norm
             self.undone += 1
-        reuse = norm <= self.max_contraction * self._previous_norm
+        reuse = (norm <= self.max_contraction * self._previous_norm
+                 and self._converges_in_time(snes, iteration, norm))
         self._previous_norm = norm
         self._reused_last = reuse
         if reuse:
@@ -101,6 +104,16 @@ class JacobianReuse:
         else:
             self.assemblies += 1
         self.assemble_next = not reuse
+
+    def _converges_in_time(self, snes, iteration: int, norm: float) -> bool:
+        """Whether the last rate, kept up, meets SNES's residual test before its last iteration."""
+        rtol, atol, _, max_it = snes.getTolerances()
+        target = max(atol, rtol * self._first_norm)
+        rate = norm / self._previous_norm
+        if norm <= target or rate <= 0.0:
+            return True
+        needed = np.log(target / norm) / np.log(rate)
+        return bool(iteration + needed < max_it - 1)
 
     def _remember(self, x, f) -> None:
         """Keep copies of the iterate and its residual, to undo a step that raised it."""
