@@ -10,14 +10,14 @@ previous iteration reduced the residual norm by at least the factor ``max_contra
 that rate, kept up, passes SNES's residual test before its last iteration (``snes_max_it``),
 and assembles anew otherwise. The fallback is safe:
 
-* an iteration with a kept Jacobian that falls short is followed by a Newton iteration (a
-  new Jacobian at its result), and reuse starts again only after an iteration that
-  contracted;
-* one that even raised the residual is undone: the solve goes on with a Newton iteration from
-  the iterate before it. Far from the solution, where a cohesive law softens or contact
-  changes, a stale Jacobian can carry the iterate into the wrong contact state, from which
-  Newton can cycle between contact states (seen on a gel square with a fresh cohesive crack,
-  ``tests/test_modified_newton.py``).
+* an iteration with a kept Jacobian that falls short of the contraction is undone: the
+  solve goes on with a Newton iteration (a new Jacobian) from the iterate before it, and
+  reuse starts again only after an iteration that contracted. So the iterates are those of
+  full Newton, but for the kept-Jacobian iterations that did contract. Far from the
+  solution, where a cohesive law softens or contact changes, a stale Jacobian's iterate can
+  lie in another contact state; kept, it can send Newton round a cycle of contact states
+  (seen on a gel square and on the coarse bead with a fresh cohesive crack,
+  ``tests/test_modified_newton.py``, ``tests/test_bead_pictures.py``).
 
 An unchanged matrix keeps its PETSc state, so the preconditioner (MUMPS's LU factors) is not
 set up again.
@@ -43,8 +43,8 @@ class JacobianReuse:
     Attributes:
         assemblies: Jacobians assembled in the last solve.
         reuses: iterations of the last solve that reused the Jacobian.
-        undone: iterations of the last solve undone because a kept Jacobian raised the
-            residual (each costs a residual and a pair of triangular solves).
+        undone: iterations of the last solve undone because a kept Jacobian fell short (each
+            costs a residual and a pair of triangular solves).
         assemble_next: whether the coming Jacobian evaluation assembles (set at the start of
             each iteration).
 
@@ -75,9 +75,9 @@ class JacobianReuse:
     def _decide(self, snes, iteration: int) -> None:
         """At the start of an iteration: assemble or keep the Jacobian; undo a bad kept step.
 
-        If the last iteration, made with a kept Jacobian, raised the residual, its iterate is
-        undone: the SNES's solution and residual go back to the iterate before it, from
-        which a Newton iteration goes on.
+        If the last iteration, made with a kept Jacobian, fell short of the contraction, its
+        iterate is undone: the SNES's solution and residual go back to the iterate before it,
+        from which a Newton iteration goes on.
         """
         norm = snes.getFunctionNorm()
         if iteration == 0:  # a new solve: its first Jacobian
@@ -88,7 +88,7 @@ class JacobianReuse:
             self.assemble_next = True
             return
         x, f = snes.getSolution(), snes.getFunction()[0]
-        if self._reused_last and norm > self._previous_norm:
+        if self._reused_last and norm > self.max_contraction * self._previous_norm:
             self._saved[0].copy(x)
             self._saved[1].copy(f)
             snes.setFunctionNorm(self._previous_norm)
@@ -116,7 +116,7 @@ class JacobianReuse:
         return bool(iteration + needed < max_it - 1)
 
     def _remember(self, x, f) -> None:
-        """Keep copies of the iterate and its residual, to undo a step that raised it."""
+        """Keep copies of the iterate and its residual, to undo a step that falls short."""
         if self._saved is None or self._saved[0].getSize() != x.getSize():
             self._saved = (x.duplicate(), f.duplicate())
         x.copy(self._saved[0])
