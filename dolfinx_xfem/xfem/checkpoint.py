@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dolfinx_xfem.xfem.crack import Crack
 from dolfinx_xfem.xfem.parallel import collective_errors
+from dolfinx_xfem.xfem.spaces import node_dofs
 
 import json
 import os
@@ -47,13 +48,6 @@ def _owned_cells(mesh) -> np.ndarray:
 def _local_cells(mesh) -> np.ndarray:
     imap = mesh.topology.index_map(2)
     return np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
-
-
-def _cell_dof_indices(V, cells: np.ndarray) -> np.ndarray:
-    """(cells, dofs × bs) indices into the local array of V of each cell's dofs."""
-    bs = V.dofmap.index_map_bs
-    dofs = V.dofmap.list[cells]
-    return (dofs[:, :, None] * bs + np.arange(bs)[None, None, :]).reshape(len(cells), -1)
 
 
 def _check_orientation_free(V) -> None:
@@ -112,7 +106,7 @@ def write_checkpoint(path: str | pathlib.Path, mesh, *,
     signatures = {}
     for name, (V, values) in (functions or {}).items():
         _check_orientation_free(V)
-        rows = np.asarray(values)[_cell_dof_indices(V, owned)]
+        rows = np.asarray(values)[node_dofs(V, V.dofmap.list[owned])]
         data[f"functions/{name}"] = _gather_rows(comm, original, rows, num_cells)
         signatures[name] = V.element.signature
     for name, history in (histories or {}).items():
@@ -220,7 +214,7 @@ class Checkpoint:
         cells = _local_cells(V.mesh)
         original = np.asarray(V.mesh.topology.original_cell_index)[cells]
         rows = self._rows(f"functions/{name}", original)
-        values[_cell_dof_indices(V, cells)] = rows
+        values[node_dofs(V, V.dofmap.list[cells])] = rows
 
     def read_history(self, name: str, history) -> None:
         """Set an :class:`~dolfinx_xfem.xfem.history.InterfaceHistory`'s values (collective).

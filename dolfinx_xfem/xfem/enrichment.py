@@ -18,7 +18,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.cut import CutData
 from dolfinx_xfem.xfem.parallel import any_rank, collective_errors
-from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace
+from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, node_dofs
 
 import numpy as np
 
@@ -257,8 +257,6 @@ def zero_condition(space: EnrichedFunctionSpace, subspace: int, nodes: np.ndarra
     """A Dirichlet condition holding sub-space ``subspace`` at 0 on ``nodes`` (a node marker)."""
     W = space.function_space
     V, to_parent = space.collapsed(subspace)
-    bs = V.dofmap.index_map_bs
-    nodes = np.nonzero(nodes)[0]
-    collapsed = (nodes[:, None] * bs + np.arange(bs)).ravel().astype(np.int32)
+    collapsed = node_dofs(V, np.nonzero(nodes)[0]).astype(np.int32)
     zero = fem.Function(V)
     return fem.dirichletbc(zero, [to_parent[collapsed], collapsed], W.sub(subspace))

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment, zero_condition
 from dolfinx_xfem.xfem.parallel import any_rank
+from dolfinx_xfem.xfem.spaces import node_dofs
 
 import numpy as np
 from mpi4py import MPI
@@ -70,25 +71,22 @@ class CompressedLayout:
         standard = [f for f in range(space.num_fields) if f not in space.crack_fields]
         for field in standard:
             kept[space.collapsed(field)[1]] = True
+        spare = np.zeros(0, np.int32) if spare_cells is None else np.nonzero(spare_cells)[0]
         for subspace, active in _sparse_subspaces(enrichment):
             V, to_parent = space.collapsed(subspace)
             nodes = active.copy()
-            if spare_cells is not None:
-                cells = np.nonzero(spare_cells)[0]
-                nodes[V.dofmap.list[cells].ravel()] = True
-            kept[to_parent[_node_dofs(V, np.nonzero(nodes)[0])]] = True
+            nodes[V.dofmap.list[spare].ravel()] = True
+            kept[to_parent[node_dofs(V, np.nonzero(nodes)[0])]] = True
         kept = any_rank(imap, kept)
         self.kept = kept
         self.owned_dofs = np.nonzero(kept[:num_owned])[0].astype(np.int32)
         num_kept = len(self.owned_dofs)
-        offset = comm.exscan(num_kept) if comm.size > 1 else 0
-        offset = offset or 0
+        offset = comm.exscan(num_kept) or 0  # None on rank 0
         global_index = dolfinx.la.vector(imap, 1)
         global_index.array[:] = -1.0
         global_index.array[self.owned_dofs] = offset + np.arange(num_kept)
         global_index.scatter_forward()  # float64 holds these integers exactly
         self.full_to_global = np.rint(global_index.array).astype(np.int64)
-        self.full_to_global[~kept] = -1
         ghosts = num_owned + np.nonzero(kept[num_owned:])[0]
         self.index_map = dolfinx.common.IndexMap(
             comm, num_kept, self.full_to_global[ghosts],
@@ -118,7 +116,7 @@ class CompressedLayout:
         ok = True
         for subspace, active in _sparse_subspaces(enrichment):
             V, to_parent = self.space.collapsed(subspace)
-            ok &= bool(np.all(self.kept[to_parent[_node_dofs(V, np.nonzero(active)[0])]]))
+            ok &= bool(np.all(self.kept[to_parent[node_dofs(V, np.nonzero(active)[0])]]))
         return bool(comm.allreduce(ok, op=MPI.LAND))
 
     def held_bcs(self, enrichment: Enrichment) -> list:
@@ -127,7 +125,7 @@ class CompressedLayout:
         for subspace, active in _sparse_subspaces(enrichment):
             V, to_parent = self.space.collapsed(subspace)
             nodes = np.nonzero(~active)[0]
-            kept = self.kept[to_parent[_node_dofs(V, nodes)]].reshape(len(nodes), -1)
+            kept = self.kept[to_parent[node_dofs(V, nodes[:, None])]]
             held = np.zeros_like(active)
             held[nodes[kept.all(axis=1)]] = True
             bcs.append(zero_condition(self.space, subspace, held))
@@ -141,8 +139,3 @@ def _sparse_subspaces(enrichment: Enrichment):
                                                               strict=True)]
     return pairs + list(zip(space.crack_fields, enrichment.crack_field_active, strict=True))
 
-
-def _node_dofs(V, nodes: np.ndarray) -> np.ndarray:
-    """The dofs (collapsed numbering) of nodes of a possibly blocked space."""
-    bs = V.dofmap.index_map_bs
-    return (np.asarray(nodes)[:, None] * bs + np.arange(bs)).ravel()

@@ -25,6 +25,7 @@ from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.layout import CompressedLayout
 from dolfinx_xfem.xfem.parallel import collective_errors
+from dolfinx_xfem.xfem.spaces import node_dofs
 
 import numpy as np
 from mpi4py import MPI
@@ -40,10 +41,7 @@ def _cell_dofs(space, fields, cells: np.ndarray) -> np.ndarray:
     blocks = []
     for field in fields:
         V, to_parent = space.collapsed(field)
-        bs = V.dofmap.index_map_bs
-        nodes = V.dofmap.list[cells]
-        collapsed = (nodes[:, :, None] * bs + np.arange(bs)).reshape(len(cells), -1)
-        blocks.append(to_parent[collapsed])
+        blocks.append(to_parent[node_dofs(V, V.dofmap.list[cells])])
     return np.hstack(blocks).astype(np.int32)
 
 

@@ -21,12 +21,24 @@ import dataclasses
 from collections.abc import Sequence
 
 import basix.ufl
+import numpy as np
 import ufl
 
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["EnrichedFunctionSpace", "create_enriched_functionspace"]
+__all__ = ["EnrichedFunctionSpace", "create_enriched_functionspace", "node_dofs"]
+
+
+def node_dofs(V: fem.FunctionSpace, nodes: np.ndarray) -> np.ndarray:
+    """The dofs of nodes of a (collapsed, possibly blocked) space, node by node.
+
+    ``nodes`` may be a list of nodes, or (cells, nodes) as in a dofmap: the last axis becomes
+    each node's ``bs`` dofs in a row.
+    """
+    nodes = np.asarray(nodes)
+    bs = V.dofmap.index_map_bs
+    return (nodes[..., None] * bs + np.arange(bs)).reshape(*nodes.shape[:-1], -1)
 
 
 @dataclasses.dataclass(frozen=True)
