@@ -19,9 +19,8 @@ from dolfinx_xfem.xfem.parallel import any_rank
 import dolfinx
 import numpy as np
 import pytest
-from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
-from petsc4py import PETSc
+from newton_correction import newton_correction
 
 CRACK = [[-0.1, 0.43], [0.55, 0.61]]
 
@@ -80,28 +79,6 @@ def test_unknowns_are_standard_plus_enriched_nodes_times_components():
     assert problem.problem.A.getSize()[0] == problem.problem.layout.size_global
 
 
-def full_newton_correction(problem) -> float:
-    """‖J⁻¹F‖_∞ of the current state, by plain dolfinx on the whole enriched space."""
-    p, u = problem.problem, problem.w
-    A = fem_petsc.assemble_matrix(p.J, bcs=p.bcs)
-    A.assemble()
-    b = fem_petsc.assemble_vector(p.F)
-    fem_petsc.apply_lifting(b, [p.J], bcs=[p.bcs], x0=[u.x.petsc_vec], alpha=-1.0)
-    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    fem_petsc.set_bc(b, p.bcs, x0=u.x.petsc_vec, alpha=-1.0)
-    ksp = PETSc.KSP().create(u.function_space.mesh.comm)
-    ksp.setOperators(A)
-    ksp.setType("preonly")
-    ksp.getPC().setType("lu")
-    ksp.getPC().setFactorSolverType("mumps")
-    delta = b.duplicate()
-    ksp.solve(b, delta)
-    norm = delta.norm(PETSc.NormType.INFINITY)
-    for obj in (ksp, A, b, delta):
-        obj.destroy()
-    return norm
-
-
 @pytest.mark.parametrize("reserve_layers", [0, 2])
 def test_compressed_steps_solve_the_full_system(reserve_layers):
     problem = gel_square()
@@ -124,7 +101,8 @@ def test_compressed_steps_solve_the_full_system(reserve_layers):
         assert result.accepted, result
         change = problem.mesh.comm.allreduce(
             float(np.max(np.abs(problem.w.x.array - problem.w_n.x.array))), op=MPI.MAX)
-        correction = full_newton_correction(problem)
+        p = problem.problem
+        correction = newton_correction(p.F, p.J, problem.w, p.bcs)
         print(f"  step {k}: {result.iterations} its, full-system Newton correction "
               f"{correction:.2e} of a change {change:.2e}")
         # converged to snes_rtol = 1e-10 of the step's residual: the full system's correction

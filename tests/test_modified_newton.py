@@ -21,14 +21,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from newton_correction import newton_correction
 from test_cohesive_strip import G_C, TAU, E, Strip, path
 from test_compressed_layout import gel_square
 
 dolfinx = dx.import_dolfinx()
 from dolfinx import fem  # noqa: E402
-from dolfinx.fem import petsc as fem_petsc  # noqa: E402
 from mpi4py import MPI  # noqa: E402
-from petsc4py import PETSc  # noqa: E402
 
 GEOMETRY = BeadGeometry(surface_size=0.04, interior_size=0.08)
 
@@ -38,27 +37,6 @@ RTOL = 1e-10  # snes_rtol of the bead's defaults and of the strip
 def agreement_bound(corrections, change) -> float:
     """The bound of the module docstring, from ‖δ‖ of both results and ‖Δw‖_∞."""
     return 2.0 * sum(corrections) + RTOL * change
-
-
-def newton_correction(residual, jacobian, u, bcs) -> float:
-    """‖J(u)⁻¹ F(u)‖_∞ with plain dolfinx assembly on u's whole space (held dofs as rows)."""
-    A = fem_petsc.assemble_matrix(jacobian, bcs=bcs)
-    A.assemble()
-    b = fem_petsc.assemble_vector(residual)
-    fem_petsc.apply_lifting(b, [jacobian], bcs=[bcs], x0=[u.x.petsc_vec], alpha=-1.0)
-    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    fem_petsc.set_bc(b, bcs, x0=u.x.petsc_vec, alpha=-1.0)
-    ksp = PETSc.KSP().create(u.function_space.mesh.comm)
-    ksp.setOperators(A)
-    ksp.setType("preonly")
-    ksp.getPC().setType("lu")
-    ksp.getPC().setFactorSolverType("mumps")
-    delta = b.duplicate()
-    ksp.solve(b, delta)
-    norm = delta.norm(PETSc.NormType.INFINITY)
-    for obj in (ksp, A, b, delta):
-        obj.destroy()
-    return norm
 
 
 def bead(cracked: bool):
