@@ -178,7 +178,7 @@ class NonlinearProblem:
         if self.jacobian_reuse is not None and not self.jacobian_reuse.assemble_next:
             return
         with dolfinx.common.Timer("~XFEM: assemble Jacobian"):
-            self._to_full(x)
+            self._to_full(x)  # u may not hold x: JacobianReuse may have undone an iterate
             A.zeroEntries()
             fem_petsc.assemble_matrix(A, self.J, bcs=self._assembly_bcs, diag=1.0)
             A.assemble()
