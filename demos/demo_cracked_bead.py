@@ -87,14 +87,14 @@ if comm.rank == 0:
     rows = read_csv(out / "profiles.csv")
     fig, (ax_open, ax_mu) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
     for t in sorted({r["time"] for r in rows}):
-        at = sorted((r for r in rows if r["time"] == t), key=lambda r: r["radius"])
-        radius = np.array([r["radius"] for r in at])
-        ax_open.plot(radius, [1e3 * r["opening"] for r in at], marker=".", label=f"t = {t:g} s")
-        ax_mu.plot(radius, [r["crack_potential"] for r in at], marker=".", label=f"t = {t:g} s")
+        at = [r for r in rows if r["time"] == t and r["crack"] == 0]  # mouth to tip
+        s = np.array([r["distance_from_mouth"] for r in at])
+        ax_open.plot(s, [1e3 * r["opening"] for r in at], marker=".", label=f"t = {t:g} s")
+        ax_mu.plot(s, [r["crack_potential"] for r in at], marker=".", label=f"t = {t:g} s")
     ax_open.axhline(0.0, color="k", lw=0.5)
     ax_open.set_ylabel("normal opening u_n [µm]")
     ax_mu.set_ylabel("crack chemical potential μ_d [MPa]")
-    ax_mu.set_xlabel("reference radius along the crack [mm] (mouth at the right)")
+    ax_mu.set_xlabel("distance along the crack from its mouth [mm] (reference configuration)")
     for ax in (ax_open, ax_mu):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)

@@ -12,7 +12,12 @@ from __future__ import annotations
 
 from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
-from dolfinx_xfem.bead_pictures import plot_crack_pattern, render_cracked_bead
+from dolfinx_xfem.bead_pictures import (
+    plot_crack_pattern,
+    render_cracked_bead,
+    strength_marks,
+    view_box,
+)
 from dolfinx_xfem.fracture import (
     CrackEventWriter,
     CrackLengthWriter,
@@ -615,8 +620,9 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
                 files += [pattern] if pattern is not None else []
             with collective_errors(comm):
                 if comm.rank == 0:
-                    files.append(plot_bead_history(history.rows, out / "bead_history.png",
-                                                   cracked))
+                    files.append(plot_bead_history(
+                        history.rows, out / "bead_history.png", cracked,
+                        strength=study.materials["shell"].ultimate_strength))
     except KeyboardInterrupt:
         folder.finish("interrupted", "KeyboardInterrupt")
         raise
@@ -710,8 +716,9 @@ class _SplitVTX:
 class CrackProfileWriter:
     """Opening, μ_d and κ at the cracks' Gauss points at chosen times, in a CSV file.
 
-    Rows: time, crack, x, y, reference radius, opening u_n [mm], μ_d [MPa], κ [mm]; written on
-    rank 0 as they are computed. :attr:`profiles` keeps them by time, sorted by radius.
+    Rows: time, crack, x, y, reference radius, opening u_n [mm], μ_d [MPa], κ [mm], distance
+    along the crack from its mouth [mm], crack by crack from the mouth to the tip; written on
+    rank 0 as they are computed. :attr:`profiles` keeps them by time.
     """
 
     def __init__(self, problem, path: pathlib.Path, times, until: float | None = None):
@@ -720,23 +727,22 @@ class CrackProfileWriter:
         """The profiles written by this run (since the resume)."""
         self._csv = CsvRows(self.path, problem.mesh.comm, [
             "time [s]", "crack", "x [mm]", "y [mm]", "radius [mm]", "opening [mm]",
-            "crack_potential [MPa]", "largest_opening [mm]"], until=until)
+            "crack_potential [MPa]", "largest_opening [mm]", "distance_from_mouth [mm]"],
+            until=until)
 
     def __call__(self, record) -> None:
         """Write the profile if the step ends at one of the times."""
         if not _at_one_of(record.time, self.times):
             return
-        p = self.problem.crack_profile()
-        radius = np.linalg.norm(p["points"], axis=1)
-        order = np.lexsort((radius, p["crack"]))
-        profile = {name: values[order] for name, values in p.items()}
-        profile["radius"] = radius[order]
+        profile = self.problem.crack_profile()  # crack by crack, mouth to tip
+        profile["radius"] = np.linalg.norm(profile["points"], axis=1)
         self.profiles[record.time] = profile
         self._csv.append(
-            [record.time, int(c), x, y, r, u, mu, k]
-            for c, (x, y), r, u, mu, k in zip(
+            [record.time, int(c), x, y, r, u, mu, k, s]
+            for c, (x, y), r, u, mu, k, s in zip(
                 profile["crack"], profile["points"], profile["radius"], profile["opening"],
-                profile["crack_potential"], profile["largest_opening"], strict=True))
+                profile["crack_potential"], profile["largest_opening"], profile["arc_length"],
+                strict=True))
 
 
 class _PictureTaker:
@@ -760,71 +766,72 @@ class _PictureTaker:
             self.take(record.time)
 
     def take(self, time: float) -> None:
-        """Gather the grid (collective), render on rank 0; errors are raised on every rank."""
-        from dolfinx_xfem.plotting import gather_deformed_grid
+        """Render the pictures of ``time`` (collective; errors are raised on every rank).
 
-        p = self.problem
-        if p.crack_model is not None:
-            grid = xfem.gather_split_grid(p.enrichment, p.w, 0, {"chemical_potential": 1})
-        else:
-            grid = gather_deformed_grid(p.mesh, p.u, {
-                "chemical_potential": p.mu,
-                "hoop_effective_stress": self.observables.hoop_effective})
-        with collective_errors(p.mesh.comm):
-            if grid is not None:
-                self._render(grid, time)
-        if p.crack_model is not None:
-            tag = f"t{time:09.4f}".replace(".", "p")
-            picture = render_cracked_bead(
-                p, self.directory / f"bead_hoop_stress_{tag}.png", time=time,
-                stress_expression=self.observables.hoop_effective,
-                strength=self.study.materials["shell"].ultimate_strength,
-                outer_radius=self.study.geometry.outer_radius,
-                clim=(0.0, 1.5 * self.study.materials["shell"].ultimate_strength))
-            self.files += [picture] if picture is not None else []
+        Every picture looks at the same box (±1.25 outer radii), so the swelling shows; μ is
+        coloured over its range at this time (the close-ups over the range they show); the
+        hoop stress over 0 … 1.5 τ_ult of the shell, fixed so that it compares with the
+        strength at every time.
+        """
+        from dolfinx_xfem.plotting import plot_deformed_field
 
-    def _render(self, grid, time: float) -> None:
-        from dolfinx_xfem.plotting import render_field
-
-        p = self.problem
+        p, geometry = self.problem, self.study.geometry
         tag = f"t{time:09.4f}".replace(".", "p")
-        if p.crack_model is not None:
-            mu_range = (p.initial_chemical_potential, p.environment.bath_chemical_potential)
-            clim = (min(mu_range), max(mu_range))
-            self.files.append(render_field(
-                grid, "chemical_potential", self.directory / f"bead_chemical_potential_{tag}.png",
-                title=f"chemical potential, t = {time:.3g} s", unit="mu [MPa]", cmap="viridis",
-                clim=clim))
-            # Each crack close up, around its mouth, undeformed scale (the opening is real).
+        box = view_box(geometry.outer_radius)
+        strength = self.study.materials["shell"].ultimate_strength
+        hoop_clim = (0.0, 1.5 * strength)
+        pictures = []
+        if p.crack_model is None:
+            pictures.append(plot_deformed_field(
+                p.mesh, p.u, p.mu, self.directory / f"bead_chemical_potential_{tag}.png",
+                title=f"chemical potential, t = {time:.4g} s", label="μ [MPa]", box=box))
+            pictures.append(plot_deformed_field(
+                p.mesh, p.u, self.observables.hoop_effective,
+                self.directory / f"bead_hoop_stress_{tag}.png",
+                title=f"hoop effective stress, t = {time:.4g} s (colours fixed)",
+                label="hoop effective stress [MPa]", box=box, clim=hoop_clim,
+                decorate=strength_marks(strength, geometry.outer_radius,
+                                        quantity="hoop effective stress", outline=False)))
+        else:
+            pictures.append(xfem.plot_field(
+                p.enrichment, p.w, self.directory / f"bead_chemical_potential_{tag}.png",
+                field=1, title=f"chemical potential, t = {time:.4g} s", label="μ [MPa]",
+                box=box))
+            # Each initial crack close up around its mouth, true scale (the opening is real).
             for k, crack in enumerate(p.cracks[: len(self.study.cracks.initial)]):
-                mouth = crack.points[0] / np.linalg.norm(crack.points[0])
-                self.files.append(render_field(
-                    grid, "chemical_potential", self.directory / f"crack{k}_mu_{tag}.png",
-                    title=f"{crack.name}, chemical potential, t = {time:.3g} s",
-                    unit="mu [MPa]", cmap="viridis", clim=clim,
-                    view=(*(0.48 * mouth), 0.06)))
-            return
-        self.files.append(render_field(
-            grid, "chemical_potential", self.directory / f"bead_chemical_potential_{tag}.png",
-            title=f"chemical potential, t = {time:.3g} s", unit="mu [MPa]", cmap="viridis"))
-        self.files.append(render_field(
-            grid, "hoop_effective_stress", self.directory / f"bead_hoop_stress_{tag}.png",
-            title=f"hoop effective stress, t = {time:.3g} s", unit="MPa",
-            cmap="coolwarm"))
+                x, y = 0.48 * crack.points[0] / np.linalg.norm(crack.points[0])
+                pictures.append(xfem.plot_field(
+                    p.enrichment, p.w, self.directory / f"crack{k}_mu_{tag}.png", field=1,
+                    title=f"{crack.name}, chemical potential, t = {time:.4g} s",
+                    label="μ [MPa]", box=(x - 0.06, x + 0.06, y - 0.06, y + 0.06),
+                    clim="view"))
+            pictures.append(render_cracked_bead(
+                p, self.directory / f"bead_hoop_stress_{tag}.png", time=time,
+                stress_expression=self.observables.hoop_effective, strength=strength,
+                outer_radius=geometry.outer_radius, clim=hoop_clim,
+                title="cracked bead, hoop effective stress (colours fixed)"))
+        self.files += [pic if isinstance(pic, pathlib.Path) else pic.path
+                       for pic in pictures if pic is not None]
 
 
-def plot_bead_history(rows, filename, cracked: bool = False) -> pathlib.Path:
-    """Outer radius (with cracks: the mean opening and the fluid) and shell hoop stresses."""
+def plot_bead_history(rows, filename, cracked: bool = False,
+                      strength: float | None = None) -> pathlib.Path:
+    """Outer radius (with cracks: opening, fluid taken up, fluid in the cracks) and stresses.
+
+    Every curve of a different magnitude has its own panel; ``strength`` (the shell's τ_ult)
+    is drawn as a line on the stress panel.
+    """
     from dolfinx_xfem.plotting import plot_history
 
+    lines = [] if strength is None else [(strength, f"shell strength τ_ult = {strength:.3g} MPa")]
     stresses = ("shell hoop stress [MPa]", [
         ("shell_hoop_effective_stress", "effective, shell mean"),
-        ("shell_hoop_total_stress", "total, shell mean")])
+        ("shell_hoop_total_stress", "total, shell mean")], lines)
     if cracked:
         return plot_history(rows, "time", [
             ("mean opening [mm]", [("mean_opening", "cracks")]),
-            ("fluid [mm²]", [("fluid_uptake", "taken up by the bead"),
-                             ("crack_fluid_volume", "held in the cracks")]),
+            ("fluid taken up [mm²]", [("fluid_uptake", "by the bead")]),
+            ("fluid in the cracks [mm²]", [("crack_fluid_volume", "held in the cracks")]),
             stresses], filename)
     stresses[1].insert(1, ("max_shell_hoop_effective_stress", "effective, shell max"))
     return plot_history(rows, "time", [

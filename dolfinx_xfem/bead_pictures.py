@@ -14,6 +14,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem import QuadratureEvaluator, gather_split_grid
 from dolfinx_xfem.xfem.parallel import collective_errors
+from dolfinx_xfem.xfem.pictures import draw_triangles
 
 import pathlib
 from collections.abc import Sequence
@@ -26,7 +27,7 @@ from dolfinx import fem  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
 __all__ = ["gather_split_cell_grid", "plot_crack_pattern", "render_cracked_bead",
-           "split_cell_values"]
+           "split_cell_values", "strength_marks", "view_box"]
 
 VIEW_FACTOR = 1.25
 """Half width of the fixed view box of :func:`render_cracked_bead`, in outer radii."""
@@ -132,61 +133,50 @@ def _strength_contour_data(triangles: np.ndarray, values: np.ndarray, scale: flo
     return xy[first], tris[keep], point_values
 
 
-def _draw_bead(triangles: np.ndarray, values: np.ndarray, filename: pathlib.Path, *,
-               time: float, strength: float, outer_radius: float, title: str,
-               clim: Sequence[float], quantity: str, cmap: str,
-               line_colour: str) -> pathlib.Path:
-    """Draw the deformed split grid (triangles (m, 3, 2), cell values (m,)) to a PNG."""
-    import matplotlib.colors
-    from matplotlib.collections import PolyCollection
+def view_box(outer_radius: float) -> tuple[float, float, float, float]:
+    """The fixed view of the bead's pictures: ±``VIEW_FACTOR`` × the outer radius."""
+    half = VIEW_FACTOR * outer_radius
+    return (-half, half, -half, half)
+
+
+def strength_marks(strength: float, outer_radius: float, *, quantity: str,
+                   line_colour: str = "red", triangles: np.ndarray | None = None,
+                   values: np.ndarray | None = None, outline: bool = True):
+    """A ``decorate`` for :func:`~dolfinx_xfem.xfem.pictures.draw_triangles`: the strength.
+
+    Draws the undeformed outline (the circle of ``outer_radius``, dashed; unless not
+    ``outline``), marks ``strength``
+    on the colour bar and, given the drawn ``triangles`` (m, 3, 2) with their cell
+    ``values`` (m,), the contour where the stress reaches it.
+    """
     from matplotlib.lines import Line2D
     from matplotlib.tri import Triangulation
 
-    plt = _pyplot()
-    norm = matplotlib.colors.Normalize(vmin=clim[0], vmax=clim[1])
-    colours = matplotlib.colormaps[cmap].with_extremes(bad="0.6")
-    fig, ax = plt.subplots(figsize=(7.6, 6.2))
-    # Edges in the face colour close the hairline seams between the triangles.
-    body = PolyCollection(triangles, array=np.ma.masked_invalid(values), cmap=colours,
-                          norm=norm, edgecolors="face", linewidths=0.15, zorder=1)
-    ax.add_collection(body)
-    handles = []
-    points, tris, point_values = _strength_contour_data(triangles, values, outer_radius)
-    finite = np.isfinite(point_values)
-    reached = bool(len(tris) and finite.any()
-                   and np.nanmin(point_values) < strength < np.nanmax(point_values))
-    if reached:
-        triangulation = Triangulation(points[:, 0], points[:, 1], tris,
-                                      mask=~np.all(finite[tris], axis=1))
-        ax.tricontour(triangulation, np.where(finite, point_values, 0.0), levels=[strength],
-                      colors=line_colour, linewidths=1.4, zorder=3)
-    handles.append(Line2D([], [], color=line_colour, lw=1.4,
-                          label=f"{quantity} = τ_ult" + ("" if reached else " (not reached)")))
-    # The undeformed outline, thin and dashed, on top so that it shows under a swollen body.
-    angles = np.linspace(0.0, 2.0 * np.pi, 721)
-    ax.plot(outer_radius * np.cos(angles), outer_radius * np.sin(angles), ls="--", lw=0.8,
-            color="0.15", zorder=2)
-    handles.append(Line2D([], [], ls="--", lw=0.8, color="0.15",
-                          label=f"undeformed outline, R = {outer_radius:.3g} mm"))
-    half = VIEW_FACTOR * outer_radius
-    ax.set_xlim(-half, half)
-    ax.set_ylim(-half, half)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_title(f"{title}, t = {time:.4g} s")
-    ax.legend(handles=handles, loc="lower left", fontsize=8, framealpha=0.9)
-    finite_values = values[np.isfinite(values)]
-    below = finite_values.size and finite_values.min() < clim[0]
-    above = finite_values.size and finite_values.max() > clim[1]
-    extend = {(True, True): "both", (True, False): "min", (False, True): "max"}.get(
-        (bool(below), bool(above)), "neither")
-    bar = fig.colorbar(body, ax=ax, fraction=0.046, pad=0.03, extend=extend)
-    bar.ax.axhline(strength, color=line_colour, lw=2)
-    bar.set_label(f"{quantity} [MPa]\n{line_colour} line: τ_ult = {strength:.3g} MPa")
-    fig.savefig(filename, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    return filename
+    def decorate(ax, bar):
+        handles, reached = [], False
+        if triangles is not None:
+            points, tris, point_values = _strength_contour_data(triangles, values, outer_radius)
+            finite = np.isfinite(point_values)
+            reached = bool(len(tris) and finite.any()
+                           and np.nanmin(point_values) < strength < np.nanmax(point_values))
+            if reached:
+                triangulation = Triangulation(points[:, 0], points[:, 1], tris,
+                                              mask=~np.all(finite[tris], axis=1))
+                ax.tricontour(triangulation, np.where(finite, point_values, 0.0),
+                              levels=[strength], colors=line_colour, linewidths=1.4, zorder=3)
+            handles.append(Line2D([], [], color=line_colour, lw=1.4, label=f"{quantity} = "
+                                  f"τ_ult" + ("" if reached else " (not reached)")))
+        if outline:
+            angles = np.linspace(0.0, 2.0 * np.pi, 721)
+            ax.plot(outer_radius * np.cos(angles), outer_radius * np.sin(angles), ls="--",
+                    lw=0.8, color="0.15", zorder=2)
+            handles.append(Line2D([], [], ls="--", lw=0.8, color="0.15",
+                                  label=f"undeformed outline, R = {outer_radius:.3g} mm"))
+        bar.ax.axhline(strength, color=line_colour, lw=2)
+        bar.set_label(f"{bar.ax.get_ylabel()}\n{line_colour} line: τ_ult = {strength:.3g} MPa")
+        return handles
+
+    return decorate
 
 
 def render_cracked_bead(problem, filename: str | pathlib.Path, *, time: float,
@@ -235,10 +225,13 @@ def render_cracked_bead(problem, filename: str | pathlib.Path, *, time: float,
             if clim is None:
                 top = float(np.nanmax(values)) if np.isfinite(values).any() else 0.0
                 clim = (0.0, max(1.3 * strength, top))
-            result = _draw_bead(triangles, values, pathlib.Path(filename), time=time,
-                                strength=strength, outer_radius=outer_radius,
-                                title=title or f"cracked bead, {quantity}", clim=clim,
-                                quantity=quantity, cmap=cmap, line_colour=line_colour)
+            picture = draw_triangles(
+                triangles, values, filename, box=view_box(outer_radius), clim=clim, cmap=cmap,
+                title=f"{title or f'cracked bead, {quantity}'}, t = {time:.4g} s",
+                label=f"{quantity} [MPa]", decorate=strength_marks(
+                    strength, outer_radius, quantity=quantity, line_colour=line_colour,
+                    triangles=triangles, values=values))
+            result = picture.path
     return result
 
 

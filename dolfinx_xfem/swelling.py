@@ -599,7 +599,7 @@ class SwellingProblem:
         return self.w.x.array[self._owned_mu_dofs].copy()
 
     def max_chemical_potential_distance(self, value: float) -> float:
-        """Max |μ − value| over the μ nodes of the mesh (global)."""
+        """Max abs(μ − value) over the μ nodes of the mesh (global)."""
         mu = self.w.x.array[self._owned_mu_dofs]
         local = float(np.max(np.abs(mu - value))) if mu.size else 0.0
         return self.mesh.comm.allreduce(local, op=MPI.MAX)
@@ -631,11 +631,17 @@ class SwellingProblem:
         return self.quantity("gel_volume")
 
     def crack_profile(self) -> dict[str, np.ndarray]:
-        """Values at the Gauss points of all crack segments (gathered on every rank).
+        """Values at the Gauss points of all crack segments, crack by crack, mouth to tip.
+
+        The points of each crack are ordered by their distance along it from its mouth (the
+        end that is not a tip; the first point if both ends are tips or both are mouths),
+        measured from where the crack enters the mesh.
+        Gathered on every rank (collective).
 
         Returns:
-            ``points`` (n, 2) reference positions, ``crack`` (n,) index of the crack,
-            ``opening`` u_n [mm], ``crack_potential`` μ_d [MPa] and ``largest_opening`` κ [mm].
+            ``crack`` (n,) index of the crack, ``arc_length`` (n,) distance along it from the
+            mouth [mm], ``points`` (n, 2) reference positions, ``opening`` u_n [mm],
+            ``crack_potential`` μ_d [MPa] and ``largest_opening`` κ [mm].
         """
         values = self._profile.evaluate(self.enrichment)  # (segments, points, 5)
         num_points = values.shape[1]
@@ -647,7 +653,24 @@ class SwellingProblem:
             "largest_opening": values[:, :, 4].ravel(),
         }
         gathered = self.mesh.comm.allgather(local)
-        return {name: np.concatenate([g[name] for g in gathered]) for name in local}
+        profile = {name: np.concatenate([g[name] for g in gathered]) for name in local}
+        cut = self.enrichment.cut
+        arc = np.zeros(len(profile["crack"]))
+        for c, crack in enumerate(cut.cracks):
+            on = profile["crack"] == c
+            along = crack.arc_length(profile["points"][on])
+            # where the crack is in the mesh: from the ends of its segments, over all ranks
+            ends = crack.arc_length(cut.segments[cut.segment_crack == c].reshape(-1, 2))
+            first = self.mesh.comm.allreduce(float(ends.min(initial=np.inf)), op=MPI.MIN)
+            last = self.mesh.comm.allreduce(float(ends.max(initial=-np.inf)), op=MPI.MAX)
+            tips = cut.tip_points[cut.tip_crack == c]
+            is_tip = [bool(len(tips)) and np.min(np.linalg.norm(tips - end, axis=1))
+                      <= cut.tolerance for end in (crack.points[0], crack.points[-1])]
+            # the mouth is the last point if only the first is a tip
+            arc[on] = last - along if is_tip == [True, False] else along - first
+        order = np.lexsort((arc, profile["crack"]))
+        return {"crack": profile["crack"][order], "arc_length": arc[order],
+                **{name: profile[name][order] for name in local if name != "crack"}}
 
     # -- time stepping -------------------------------------------------------------------------
     def reset(self) -> None:

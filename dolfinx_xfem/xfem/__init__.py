@@ -9,6 +9,9 @@ A typical set-up reads like dolfinx::
     dGamma = xfem.crack_measure(mesh)
     compiled = xfem.compile_form(bulk * ufl.dx + crack * dGamma, space)   # once
     a = xfem.create_form(compiled, enrichment)                           # per crack state
+
+and the solution is looked at with :func:`plot_field` (the deformed body, cracks open) or,
+for dolfinx's own writers, as the total field of each side, :func:`side_function`.
 """
 
 from dolfinx_xfem.xfem.averaging import NonlocalAverage
@@ -24,6 +27,7 @@ from dolfinx_xfem.xfem.cut import (
 )
 from dolfinx_xfem.xfem.enrichment import Enrichment
 from dolfinx_xfem.xfem.evaluate import QuadratureEvaluator
+from dolfinx_xfem.xfem.fields import SIDES, side_function
 from dolfinx_xfem.xfem.forms import (
     CompiledForm,
     CrackSubdomains,
@@ -55,6 +59,7 @@ from dolfinx_xfem.xfem.output import (
     gather_split_grid,
     plot_crack_paths,
 )
+from dolfinx_xfem.xfem.pictures import Picture, draw_triangles, plot_field
 from dolfinx_xfem.xfem.pieces import (
     BodyParts,
     UnsupportedPart,
@@ -71,6 +76,7 @@ from dolfinx_xfem.xfem.spaces import EnrichedFunctionSpace, create_enriched_func
 __all__ = [
     "GEOMETRIC_TOLERANCE",
     "MAX_TIP_MOVE",
+    "SIDES",
     "BodyParts",
     "Checkpoint",
     "CheckpointError",
@@ -90,6 +96,7 @@ __all__ = [
     "JacobianReuse",
     "NonlinearProblem",
     "NonlocalAverage",
+    "Picture",
     "QuadratureEvaluator",
     "SplitVTXWriter",
     "UnsupportedPart",
@@ -108,13 +115,16 @@ __all__ = [
     "create_form",
     "create_matrix",
     "create_split_grid",
+    "draw_triangles",
     "form",
     "gather_split_grid",
     "held_points",
     "jump",
     "parent_cell_size",
+    "plot_field",
     "plot_crack_paths",
     "segment_distance",
+    "side_function",
     "snap_tips_to_edges",
     "unsupported_parts",
     "write_checkpoint",

@@ -71,6 +71,18 @@ class Crack:
         pts[0 if at == "start" else -1] = point
         return dataclasses.replace(self, points=pts)
 
+    def _nearest(self, x: np.ndarray):
+        """(nearest segment k, its parameter s in [0, 1], distance, segment tangents)."""
+        a, b = self.points[:-1], self.points[1:]
+        t = b - a
+        rel = x[:, None, :] - a[None, :, :]
+        s = np.clip(np.einsum("msk,sk->ms", rel, t) / np.sum(t * t, axis=1), 0.0, 1.0)
+        nearest = a[None] + s[..., None] * t[None]
+        dist = np.linalg.norm(x[:, None, :] - nearest, axis=2)
+        k = np.argmin(dist, axis=1)
+        rows = np.arange(x.shape[0])
+        return k, s[rows, k], dist[rows, k], nearest[rows, k], t
+
     def signed_distance(self, x: np.ndarray) -> np.ndarray:
         """Signed distance of points x (m, 2) to the polyline, positive on the normal's side.
 
@@ -78,21 +90,19 @@ class Crack:
         normals (pseudo-normal), so it is continuous away from the crack.
         """
         x = np.asarray(x, dtype=np.float64)[:, :2]
-        a, b = self.points[:-1], self.points[1:]
-        t = b - a
-        seg_len2 = np.sum(t * t, axis=1)
-        rel = x[:, None, :] - a[None, :, :]
-        s = np.clip(np.einsum("msk,sk->ms", rel, t) / seg_len2, 0.0, 1.0)
-        nearest = a[None] + s[..., None] * t[None]
-        dist = np.linalg.norm(x[:, None, :] - nearest, axis=2)
-        k = np.argmin(dist, axis=1)
-        rows = np.arange(x.shape[0])
-        normals = np.stack([-t[:, 1], t[:, 0]], axis=1) / np.sqrt(seg_len2)[:, None]
-        sk = s[rows, k]
+        k, sk, dist, nearest, t = self._nearest(x)
+        normals = np.stack([-t[:, 1], t[:, 0]], axis=1) / np.linalg.norm(t, axis=1)[:, None]
         n = normals[k].copy()
         at_start = (sk <= 0.0) & (k > 0)
         at_end = (sk >= 1.0) & (k < len(t) - 1)
         n[at_start] += normals[k[at_start] - 1]
         n[at_end] += normals[k[at_end] + 1]
-        side = np.einsum("mk,mk->m", x - nearest[rows, k], n)
-        return np.where(side >= 0.0, 1.0, -1.0) * dist[rows, k]
+        side = np.einsum("mk,mk->m", x - nearest, n)
+        return np.where(side >= 0.0, 1.0, -1.0) * dist
+
+    def arc_length(self, x: np.ndarray) -> np.ndarray:
+        """Distance along the polyline from ``points[0]`` to the nearest point of each x (m, 2)."""
+        x = np.asarray(x, dtype=np.float64)[:, :2]
+        k, sk, _, _, t = self._nearest(x)
+        lengths = np.linalg.norm(t, axis=1)
+        return np.concatenate([[0.0], np.cumsum(lengths)])[k] + sk * lengths[k]
