@@ -7,6 +7,7 @@ from dolfinx_xfem._dolfinx import import_dolfinx, package_version
 
 import_dolfinx()
 
+from dolfinx_xfem.logging_utils import configure_logging  # noqa: E402
 from dolfinx_xfem.materials import Environment, Material, ParameterError  # noqa: E402
 from dolfinx_xfem.models import CrackFluid, CrackModel, GelFields, SwellingModel  # noqa: E402
 from dolfinx_xfem.swelling import (  # noqa: E402
@@ -42,6 +43,7 @@ __all__ = [
     "TimeStepping",
     "TimeSteppingError",
     "__version__",
+    "configure_logging",
     "linear_ramp",
     "locate_point_constraints",
     "run_time_loop",

@@ -11,11 +11,11 @@ With crack growth (``crack_growth``), a converged step is checked for growth and
 before it is accepted; if the cracks change, it is solved again (docs/model.md, "Crack growth").
 
 Δt follows the local time error of backward Euler, estimated from the chemical potential:
-e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / |μ₀ − μ_ex|, with μ_pred the linear extrapolation of
+e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / abs(μ₀ − μ_ex), with μ_pred the linear extrapolation of
 the two previous steps. Where there is no previous rate (the first two steps: the first one's
 rate holds the load's switching on, a jump for a sudden immersion; the first after the end of
 the ramp; after the cracks changed) the step is done again as two half steps and
-e ≈ 2 max|μ_Δt − μ_Δt/2,Δt/2| / |μ₀ − μ_ex| (step doubling: backward Euler's local error is
+e ≈ 2 max|μ_Δt − μ_Δt/2,Δt/2| / abs(μ₀ − μ_ex) (step doubling: backward Euler's local error is
 C Δt², two halves make C Δt²/2). The step in which the cracks changed is not estimated: its
 state depends on the number of sub-steps that reach it, not on their size (the new segment's
 channel fills within microseconds; docs/design.md, "The time loop's acceptance rules"), so no
@@ -35,10 +35,13 @@ accepted step; a loop started from such a state continues as if it had not stopp
 
 from __future__ import annotations
 
+from dolfinx_xfem.logging_utils import step_lines
 from dolfinx_xfem.materials import check_fields
 
+import contextlib
 import dataclasses
 import logging
+import sys
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -70,9 +73,9 @@ class TimeStepping:
     """A step is easy when Newton needs at most this many iterations (with modified Newton:
     Jacobians)."""
     equilibrium_tolerance: float = 1e-6
-    """Stop once the load is held and max|μ − μ_ex| <= this × |μ₀ − μ_ex| [-]; 0 never stops."""
+    """Stop once the load is held and max|μ − μ_ex| <= this × abs(μ₀ − μ_ex) [-]; 0 never stops."""
     error_tolerance: float = 2e-3
-    """Target local time error per step, relative to |μ₀ − μ_ex| [-]; 0 switches control off."""
+    """Target local time error per step, relative to abs(μ₀ − μ_ex) [-]; 0 switches control off."""
     max_rejections: int = 20
     """Give up after this many rejected attempts in a row."""
     stagnation_window: int = 50
@@ -166,7 +169,8 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             ``hold_time`` after which it is constant (steps are cut to land on it).
         stepping: the time-loop parameters.
         observers: called after every accepted step (output, history, plots).
-        progress: show a progress bar (rank 0, interactive terminals only).
+        progress: report the steps: a progress bar on a terminal, else a log line per step
+            on stderr (rank 0; :func:`~dolfinx_xfem.logging_utils.step_lines`); False: quiet.
         stop_times: times the steps must land on (e.g. output times), besides ``hold_time``.
         crack_growth: a :class:`~dolfinx_xfem.fracture.GelCrackGrowth`, or None: after every
             converged step it checks growth and nucleation; when the cracks change, the same
@@ -192,11 +196,10 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     state = start if start is not None else LoopState(next_step=stepping.initial_step)
     t, dt = state.time, state.next_step
     estimator = _TimeErrorEstimator(problem, load_scale, state.rate, state.previous_step)
-    bar = _progress_bar(stepping.end_time, progress and comm.rank == 0, t)
     records, attempts, rounds, rejections = [], 0, 0, 0
     tiny = state.tiny_attempts
     resolve = False
-    try:
+    with _progress(stepping.end_time, t, progress, comm) as bar:
         while t < stepping.end_time * (1 - 1e-12):
             dt_try = min(dt, stepping.end_time - t)
             for landing in landings:
@@ -291,8 +294,6 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     logger.info("swelling equilibrium at t = %.6g s: max|mu - mu_ex| = %.3g MPa",
                                 t, distance)
                     break
-    finally:
-        bar.close()
     return records
 
 
@@ -378,14 +379,21 @@ class _NoBar:
     def update(self, _):
         pass
 
-    def close(self):
-        pass
 
-
-def _progress_bar(total: float, enabled: bool, initial: float = 0.0):
+@contextlib.contextmanager
+def _progress(total: float, initial: float, enabled: bool, comm):
+    """A tqdm bar on a terminal (rank 0), else the log line of every step; or nothing."""
     if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
+        yield _NoBar()
+    elif comm.rank == 0 and sys.stderr.isatty():
+        from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="s", disable=None, leave=False,
-                bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+        bar = tqdm(total=total, initial=initial, unit="s", leave=False,
+                   bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+        try:
+            yield bar
+        finally:
+            bar.close()
+    else:
+        with step_lines(comm):
+            yield _NoBar()
