@@ -29,7 +29,7 @@ def plane_inverse_transpose(F):
 
 
 def current_normal(F, N):
-    """N = F⁻ᵀN / |F⁻ᵀN|, the crack normal in the current configuration (2-vector)."""
+    """The crack normal in the current configuration, n = F⁻ᵀN / ‖F⁻ᵀN‖ (2-vector)."""
     m = plane_inverse_transpose(F) * N
     return m / ufl.sqrt(ufl.dot(m, m))
 

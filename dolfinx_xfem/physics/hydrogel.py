@@ -1,8 +1,8 @@
 """Bulk equations of the swelling hydrogel (paper §4.2, §4.3, §4.6) in UFL.
 
 Plane strain, total Lagrangian in the reference configuration Ω₀. The laws accept UFL
-expressions (fields, ``Constant``s, cell-wise ``Function``s) or plain floats, so the same code
-gives the weak form and reference values such as π(J = 1).
+expressions (fields, ``Constant`` objects, cell-wise ``Function`` objects) or plain floats, so
+the same code gives the weak form and reference values such as π(J = 1).
 """
 
 from __future__ import annotations

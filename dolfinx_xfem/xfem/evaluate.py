@@ -154,11 +154,11 @@ class QuadratureEvaluator:
         return values[:, 0] if self.where == "crack" else values
 
     def point_weights(self, enrichment: Enrichment) -> np.ndarray:
-        """The points' quadrature weights in physical measure (weight × |det J| of the record).
+        """The points' quadrature weights in physical measure (weight × abs(det J) of the record).
 
         Returns:
             ``(records, points)`` for ``where="crack"`` (× segment length), ``(records, pieces,
-            points)`` for ``"pieces"`` (× the piece's |det J|; NaN beyond a cell's own pieces).
+            points)`` for ``"pieces"`` (× the piece's abs(det J); NaN beyond a cell's own pieces).
         """
         if self.where == "crack":
             segments = [pieces[0][0][1:] for pieces in enrichment.interface_pieces]
