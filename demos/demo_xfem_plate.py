@@ -16,11 +16,16 @@
 # It writes `results/plate/plate_opened.png` and `results/plate/crack_path.png`.
 
 # +
-from dolfinx_xfem.xfem import Crack, compute_cut
-from dolfinx_xfem.xfem.enrichment import Enrichment
-from dolfinx_xfem.xfem.forms import form as xfem_form
-from dolfinx_xfem.xfem.output import SplitVTXWriter, create_split_grid, plot_crack_paths
-from dolfinx_xfem.xfem.spaces import create_enriched_functionspace
+from dolfinx_xfem import xfem
+from dolfinx_xfem.xfem import (
+    Crack,
+    Enrichment,
+    SplitVTXWriter,
+    compute_cut,
+    create_enriched_functionspace,
+    plot_crack_paths,
+)
+from dolfinx_xfem.xfem import form as xfem_form
 
 import pathlib
 
@@ -111,38 +116,15 @@ if mesh.comm.rank == 0:
 # -
 
 # ## Pictures
-# The split mesh carries the total field of each side, so the warped plate shows the crack
-# open. The crack path plot shows the crack as analysed.
+# `plot_field` draws the total field of each side on the split mesh, displaced by the
+# displacement (× 10 here, so that the crack shows open), over the undeformed outline and
+# crack; the crack path plot shows the crack as analysed, its tip on an element edge.
 
 # +
-points, triangles, values = create_split_grid(enrichment, w, field=0)
-parts = mesh.comm.gather((points, triangles, values), root=0)
+xfem.plot_field(enrichment, w, out / "plate_opened.png", field=0, warp=10.0, label="|u|",
+                title="plate with an edge crack, displacement × 10", length_unit="-")
 plot_crack_paths(cut, out / "crack_path.png", mesh=mesh, title="edge crack, tip on an edge")
 if mesh.comm.rank == 0:
-    import os
-
-    if not os.environ.get("DISPLAY"):
-        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    import pyvista
-
-    pyvista.OFF_SCREEN = True
-    offset, cells, pts, vals = 0, [], [], []
-    for p, t, val in parts:
-        cells.append(np.hstack([np.full((len(t), 1), 3), t + offset]).ravel())
-        pts.append(np.hstack([p + val, np.zeros((len(p), 1))]))  # deformed positions
-        vals.append(np.linalg.norm(val, axis=1))
-        offset += len(p)
-    grid = pyvista.UnstructuredGrid(np.concatenate(cells),
-                                    np.full(offset // 3, pyvista.CellType.TRIANGLE),
-                                    np.concatenate(pts))
-    grid.point_data["|u|"] = np.concatenate(vals)
-    plotter = pyvista.Plotter(off_screen=True, window_size=(800, 800))
-    plotter.add_mesh(grid, scalars="|u|", cmap="viridis", show_edges=True, edge_color="gray",
-                     line_width=0.3, lighting=False)
-    plotter.view_xy()
-    plotter.add_text("plate with an edge crack, deformed (x1)", font_size=11)
-    plotter.screenshot(str(out / "plate_opened.png"))
-    plotter.close()
     print(f"wrote {out / 'plate_opened.png'} and {out / 'crack_path.png'}")
 # -
 
