@@ -31,8 +31,8 @@
 # opening and μ_d along the crack.
 
 # +
+from dolfinx_xfem import configure_logging
 from dolfinx_xfem.bead import load_bead_study, run_bead_study, shortened_study
-from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.meshes import BeadGeometry
 from dolfinx_xfem.output import read_csv
 from dolfinx_xfem.run_folder import RunFolderError

@@ -23,8 +23,8 @@
 # into `results/bead/`.
 
 # +
+from dolfinx_xfem import configure_logging
 from dolfinx_xfem.bead import load_bead_study, run_bead_study
-from dolfinx_xfem.logging_utils import configure_logging
 from dolfinx_xfem.run_folder import RunFolderError
 
 import argparse

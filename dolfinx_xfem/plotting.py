@@ -116,6 +116,7 @@ def plot_history(rows: Sequence[Mapping[str, float]], x: str, panels: Sequence[t
         axes[-1, 0].set_xticks([0.0, 0.5] + [v for v in ticks if v <= end])
         axes[-1, 0].xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(
             lambda v, _: f"{v:g}"))
+    axes[-1, 0].set_xlim(min(t) if t else 0.0, end)
     fig.tight_layout()
     filename = pathlib.Path(filename)
     fig.savefig(filename, dpi=120)
