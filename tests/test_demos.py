@@ -63,3 +63,55 @@ def test_growing_bead_demo(tmp_path):
                  "bead_history.png"):
         assert (out / name).stat().st_size > 10_000
     assert (out / "cracked_bead.bp").exists() and (out / "cracked_bead_1.bp").exists()
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_swelling_square_demo(tmp_path, ranks):
+    """The strip with a stiff skin, to t = 5 s: the surface crack opens and holds fluid."""
+    command = [sys.executable, str(DEMOS / "demo_swelling_square.py"), "--end-time", "5"]
+    if ranks > 1:
+        command = [str(MPIEXEC), "-n", str(ranks), *command]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "mean opening" in result.stdout
+    out = tmp_path / "results" / "swelling_square"
+    rows = read_csv(out / "history.csv")
+    assert rows[-1]["time"] == pytest.approx(5.0)
+    at_1s = next(r for r in rows if r["time"] == pytest.approx(1.0))
+    # An estimate that does not use the code: by t = 5 s the fluid has diffused sqrt(c t)
+    # ~ 0.3 mm deep (c = k M = 0.01 mm⁴/(N s) × 1.8 MPa, the gel's drained oedometric
+    # modulus at J = 1), so at least d = 0.1 mm of gel under the skin has swollen. Free, that
+    # gel would grow by 21 % in length, the skin by 3.5 % (plane-strain free swelling at
+    # G = 0.5 and 4 MPa). Bonded, with stiffnesses ~ G × thickness, the skin is stretched
+    # beyond its own swelling by eps ~ G_g d (0.21 - 0.035) / (G_s T + G_g d) ~ 2 %, and an
+    # edge crack of depth a = 0.07 mm in a layer so strained opens on average by ~ 4 eps a
+    # ~ 5 µm (half-plane edge crack of one material: mouth opening 5.8 eps a, Tada; a stiff
+    # film on a softer substrate opens several times more, Beuth 1992, and the skin's own
+    # swelling adds to it). Asked: more than 2 µm, and less than the whole mismatch of the
+    # strip's length, (0.21 - 0.035) × 2 mm.
+    assert 2e-3 < rows[-1]["mean_opening"] < 0.35  # mm
+    assert rows[-1]["mean_opening"] > at_1s["mean_opening"]  # more gel swollen, more stretch
+    # the crack holds part of the fluid that came in from the bath
+    assert 0 < rows[-1]["crack_fluid_volume"] < rows[-1]["fluid_uptake"]
+    for name in ("mu_t1.png", "mu_t5.png", "mu_crack_t1.png", "mu_crack_t5.png", "history.png",
+                 "crack_opening.png"):
+        assert (out / name).stat().st_size > 10_000, name
+    assert (out / "sides.bp").is_dir() and any((out / "sides.bp").iterdir())
+    again = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert again.returncode != 0 and "already holds results" in again.stderr  # never overwritten
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_swelling_bead_demo(tmp_path, ranks):
+    """The flagship demo, coarse, to equilibrium: it swells and draws its pictures."""
+    command = [sys.executable, str(DEMOS / "demo_swelling_bead.py"), "--quick"]
+    if ranks > 1:
+        command = [str(MPIEXEC), "-n", str(ranks), *command]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "results" / "bead"
+    rows = read_csv(out / "history.csv")
+    assert rows[-1]["outer_radius"] > rows[0]["outer_radius"]
+    pictures = sorted(out.glob("bead_*_t*.png"))
+    assert len(pictures) == 6 and all(p.stat().st_size > 10_000 for p in pictures)
+    assert (out / "bead_history.png").stat().st_size > 10_000

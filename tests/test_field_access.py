@@ -63,7 +63,8 @@ def test_side_functions_are_the_total_fields_of_each_side(problem):
 
 
 def test_side_function_goes_to_dolfinx_writers(problem, tmp_path):
-    plus = xfem.side_function(problem.enrichment, problem.w, 0, "+")
+    plus = xfem.side_function(problem.enrichment, problem.w, 0, "+", name="u+")
+    assert plus.name == "u+"
     with dolfinx.io.VTXWriter(problem.mesh.comm, tmp_path / "plus.bp", [plus]) as writer:
         writer.write(0.0)
     assert (tmp_path / "plus.bp").exists()

@@ -25,7 +25,7 @@ SIDES = {"+": 1, "-": 0}
 
 
 def side_function(enrichment: Enrichment, w: fem.Function, field: int, side: str,
-                  out: fem.Function | None = None) -> fem.Function:
+                  out: fem.Function | None = None, name: str | None = None) -> fem.Function:
     """The total field ``field`` of ``w`` on side ``side`` ('+' or '-') of the cracks.
 
     Args:
@@ -35,6 +35,7 @@ def side_function(enrichment: Enrichment, w: fem.Function, field: int, side: str
         side: '+' (Ω⁺, left of the crack's direction) or '-' (Ω⁻).
         out: a Function of the field's collapsed space to fill (made if None), e.g. to write
             the same Function to a file at every step.
+        name: the new Function's name (what ParaView shows); default ``field<i><side>``.
 
     Returns:
         A Function of the field's collapsed space (named like the field and the side), its
@@ -51,7 +52,7 @@ def side_function(enrichment: Enrichment, w: fem.Function, field: int, side: str
                          f"{space.num_fields - 1})")
     V, std_map = space.collapsed(field)
     if out is None:
-        out = fem.Function(V, name=f"field{field}{side}")
+        out = fem.Function(V, name=name or f"field{field}{side}")
     elif out.function_space != V:
         raise ValueError("side_function: out must be a Function of the field's collapsed space")
     bs = V.dofmap.index_map_bs
