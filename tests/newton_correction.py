@@ -30,3 +30,26 @@ def newton_correction(residual, jacobian, u, bcs) -> float:
     for obj in (ksp, A, b, delta):
         obj.destroy()
     return norm
+
+
+def solve_resolution(jacobian, u, bcs) -> float:
+    """κ_∞(J) γ_m ‖u‖_∞: how finely the residual at u resolves u (serial, dense).
+
+    A residual row sums at most m terms (m: the most entries in a row of J), so it carries a
+    rounding error of up to γ_m = mε times the sum of their magnitudes, about γ_m ‖J‖ ‖u‖
+    (Higham, Accuracy and Stability of Numerical Algorithms, §4.2); through J⁻¹ that is
+    κ(J) γ_m ‖u‖ in u. Neither a Newton iterate, whose test looked at that residual, nor the
+    correction J⁻¹F computed from it is known more finely.
+    """
+    import numpy as np
+    import scipy.sparse
+
+    if u.function_space.mesh.comm.size > 1:
+        raise ValueError("solve_resolution assembles J densely: serial only")
+    A = fem_petsc.assemble_matrix(jacobian, bcs=bcs)
+    A.assemble()
+    indptr, indices, values = A.getValuesCSR()
+    dense = scipy.sparse.csr_matrix((values, indices, indptr), shape=A.getSize()).toarray()
+    A.destroy()
+    gamma = int(np.diff(indptr).max()) * np.finfo(float).eps
+    return float(np.linalg.cond(dense, np.inf) * gamma * np.abs(u.x.array).max())

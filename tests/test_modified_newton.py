@@ -9,7 +9,10 @@ tolerances; how far each is from the exact solution is, to first order, its Newt
 space, a fresh LU). So the two results must agree
 to ‖δ_full‖ + ‖δ_modified‖; the factor 2 in the bound covers the second-order term, and
 snes_rtol ‖Δw‖ (Δw the step's change) the resolution that the relative tolerance itself
-gives the solution, where δ is round-off.
+gives the solution, where δ is round-off. On the small cohesive strip, whose softening
+tangent is ill-conditioned, both results and their corrections are known only to the LU's
+resolution of their residuals, κ(J) γ_m ‖w‖ (``solve_resolution``), which is added for each;
+on an AMD EPYC machine steps near the peak differ by up to 6e-12 where 2 ‖δ‖ gives 4e-12.
 """
 
 import dolfinx_xfem as dx
@@ -21,7 +24,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from newton_correction import newton_correction
+from newton_correction import newton_correction, solve_resolution
 from test_cohesive_strip import G_C, TAU, E, Strip, path
 from test_compressed_layout import gel_square
 
@@ -114,6 +117,8 @@ def test_cohesive_strip_through_softening_agrees_with_full_newton():
                                           op=MPI.MAX)
         bound = agreement_bound([newton_correction(s.problem.F, s.problem.J, s.w, s.problem.bcs)
                                  for s in (full, modified)], change)
+        # each result, and each correction from it, is known to its residual's resolution only
+        bound += 2 * solve_resolution(full.problem.J, full.w, full.problem.bcs)
         worst = max(worst, difference / bound) if bound > 0 else worst
         assert difference <= bound, (delta, difference, bound)
     softening = np.diff(forces) < 0
