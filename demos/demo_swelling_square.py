@@ -3,12 +3,12 @@
 # **Sample.** A gel strip 2 mm × 1 mm (plane strain; mm, N, s, MPa), its top 0.1 mm a stiffer
 # skin: G = 4 MPa (the paper's shell) over G = 0.5 MPa, one fixed charge in both; the top in the
 # bath, the other edges impermeable, the bottom on rollers; a pre-softened crack (no cohesion
-# left) 0.07 mm deep (0.08 mm once its tip is on an element edge) into the skin. **Why it
-# opens:** it holds pore fluid, so its faces carry the skeleton's effective stress only, which
-# is tensile across it where the skin swells against the dry gel (a strip all of skin material:
-# 10 µm mean opening at t = 5 s); the soft gel, swelling freely by 21 % in length (the skin by
-# 3.5 %), stretches the skin once the fluid reaches it (27 µm). Run `python
-# demos/demo_swelling_square.py [--end-time T] [--overwrite]` (or under `mpiexec -n 2`).
+# left) 0.07 mm deep into the skin (a little deeper once its tip is on an element edge).
+# **Why it opens:** it holds pore fluid, so its faces carry the skeleton's effective stress
+# only, which is tensile across it where the skin swells against the gel that is still dry;
+# and the soft gel, which swells freely far more than the skin, stretches the skin once the
+# fluid reaches it. Run `scripts/run_demo.sh swelling_square [--end-time T] [--overwrite]`
+# (or `python demos/demo_swelling_square.py`, also under `mpiexec -n 2`).
 
 # +
 import dolfinx_xfem as dx
@@ -41,7 +41,7 @@ except RunFolderError as err:
 # ## Geometry and mesh: gmsh on rank 0, distributed by dolfinx
 # Two rectangles and the bottom's midpoint fragmented into one body: physical surfaces 1 (gel),
 # 2 (skin), curves 10 (top: the bath), 11 (bottom); 0.02 mm elements in the skin, 0.1 mm at the
-# bottom: 3300 triangles, four along the crack (0.01 mm: a mean opening 10 % lower at 5 s).
+# bottom: a few thousand triangles, four along the crack (not converged: finer opens less).
 
 # +
 L, H, T = 2.0, 1.0, 0.1  # length, height, skin thickness [mm]
@@ -118,7 +118,7 @@ def snapshot(record):
     vtx.write(record.time)
 
 
-# the bath's μ: μ₀ → 0 in 1 s; time-error target 5e-3 (the bead's 2e-3: results within 0.3 %)
+# the bath's μ: μ₀ → 0 in 1 s; a time-error target looser than the bead's 2e-3
 dx.run_time_loop(problem, dx.linear_ramp(mu0, 0.0, 1.0),
                  dx.TimeStepping(end_time=args.end_time, max_step=2.0, error_tolerance=5e-3),
                  observers=[history, snapshot], stop_times=times)
