@@ -118,9 +118,11 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
                   fixed: list[tuple[int, np.ndarray]] = ()):
     """Compile the wrapper of one FFCx kernel (rank 0, 1 or 2), as a cell kernel for dolfinx.
 
-    The work is done by one generic function, compiled once and cached on disk by numba; the
-    wrapper is a small cfunc that passes it this kernel's address and tables, so that a new
-    form costs a fraction of a second, not a full compile.
+    The work is done by one generic cfunc, :func:`_run_packed`, compiled once and cached on
+    disk by numba. The wrapper is a cfunc whose only code is a call of it through its
+    address, passing the addresses of this kernel's tables (packed by :func:`_pack` and kept
+    alive as ``wrapper.tables``): numba links nothing into it, so a wrapper compiles in tens
+    of milliseconds, not the second that inlining the generic code cost.
 
     Args:
         kernel_address: address of the FFCx ``tabulate_tensor_float64``.
@@ -171,17 +173,20 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
         max(kernel_coefficient_size, 1), max(kernel_constant_size, 1), len(histories),
         layout.index_offset, layout.directory_offset, layout.which, layout.record_size,
         layout.piece_size, len(fixed)], dtype=np.int64)
-    element_dims = np.asarray(layout.element_dims, dtype=np.int64)
-    b_offsets = np.asarray(layout.b_offsets, dtype=np.int64)
-    shift_offsets = np.asarray(layout.shift_offsets, dtype=np.int64)
-    address = np.int64(kernel_address)
+    tables, values = _pack(np.int64(kernel_address), [
+        sizes, rows0, rows1, coef_info, coef_table, const_table, hist_info, fixed_info,
+        np.asarray(layout.element_dims, dtype=np.int64),
+        np.asarray(layout.b_offsets, dtype=np.int64),
+        np.asarray(layout.shift_offsets, dtype=np.int64)], [hist_L, fixed_values])
+    tables_address, values_address = np.int64(tables.ctypes.data), np.int64(values.ctypes.data)
+    run = np.int64(_run_packed.address)
 
-    @numba.cfunc(numba_ufcx_kernel_signature(np.float64, np.float64), nopython=True)
+    @numba.cfunc(_UFCX_SIGNATURE, nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
-        _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, coef_info,
-             coef_table, const_table, hist_info, hist_L, fixed_info, fixed_values,
-             element_dims, b_offsets, shift_offsets)
+        _call_packed(run, A_, w_, c_, coords_, local_index_, permutation_, tables_address,
+                     values_address)
 
+    wrapper.tables = (tables, values)  # the cfunc reads them through their addresses
     return wrapper
 
 
@@ -305,3 +310,82 @@ def _run(A_, w_, c_, local_index_, permutation_, address, sizes, rows0, rows1, c
                     for a in range(rows_T):
                         value += M0[a, i] * tmp[a, j]
                     A[i, j] += value
+
+
+_UFCX_SIGNATURE = numba_ufcx_kernel_signature(np.float64, np.float64)
+_NUM_INT_TABLES, _NUM_FLOAT_TABLES = 11, 2
+_HEADER = 3 + 3 * (_NUM_INT_TABLES + _NUM_FLOAT_TABLES)
+
+
+def _pack(address, int_tables, float_tables):
+    """All of a wrapper's tables in one int64 and one float64 array, with a directory.
+
+    The int64 array starts with its length, the kernel's address and the float array's
+    length, then (offset, rows, columns) of every table (the float tables' offsets are into
+    the float array); :func:`_run_packed` reads them back.
+    """
+    ints = [np.asarray(t, dtype=np.int64) for t in int_tables]
+    ints = [t.reshape(-1, 1) if t.ndim == 1 else t for t in ints]
+    floats = [np.asarray(t, dtype=np.float64).ravel() for t in float_tables]
+    header = np.zeros(_HEADER, dtype=np.int64)
+    offset = _HEADER
+    for j, t in enumerate(ints):
+        header[3 + 3 * j:6 + 3 * j] = (offset, t.shape[0], t.shape[1])
+        offset += t.size
+    float_offset = 0
+    for j, t in enumerate(floats):
+        header[3 + 3 * (_NUM_INT_TABLES + j):6 + 3 * (_NUM_INT_TABLES + j)] = (
+            float_offset, t.size, 1)
+        float_offset += t.size
+    header[:3] = (offset, address, float_offset)
+    return (np.concatenate([header] + [t.ravel() for t in ints]),
+            np.concatenate(floats) if floats else np.zeros(1))
+
+
+@numba.njit(cache=True)
+def _int_table(t, j):
+    base = 3 + 3 * j
+    return t[t[base]:t[base] + t[base + 1] * t[base + 2]].reshape((t[base + 1], t[base + 2]))
+
+
+@numba.njit(cache=True)
+def _vector(t, j):
+    base = 3 + 3 * j
+    return t[t[base]:t[base] + t[base + 1]]
+
+
+@numba.cfunc(nbtypes.void(*_UFCX_SIGNATURE.args[:6], nbtypes.CPointer(nbtypes.int64),
+                          nbtypes.CPointer(nbtypes.float64)), nopython=True, cache=True)
+def _run_packed(A_, w_, c_, coords_, local_index_, permutation_, tables_, values_):
+    """:func:`_run` with the tables of :func:`_pack`: compiled once, cached on disk by numba."""
+    t = numba.carray(tables_, (1,))
+    t = numba.carray(tables_, (t[0],))
+    v = numba.carray(values_, (max(t[2], 1),))
+    fl = 3 + 3 * _NUM_INT_TABLES
+    hist_L = v[t[fl]:t[fl] + t[fl + 1]]
+    fixed_values = v[t[fl + 3]:t[fl + 3] + t[fl + 4]]
+    _run(A_, w_, c_, local_index_, permutation_, t[1], _vector(t, 0), _int_table(t, 1),
+         _int_table(t, 2), _int_table(t, 3), _int_table(t, 4), _int_table(t, 5),
+         _int_table(t, 6), hist_L, _int_table(t, 7), fixed_values, _vector(t, 8),
+         _vector(t, 9), _vector(t, 10))
+
+
+@intrinsic
+def _call_packed(typingctx, function, A, w, c, coords, local_index, permutation, tables,
+                 values):
+    """Call :func:`_run_packed` at address ``function`` with the tables at two addresses."""
+    signature = nbtypes.void(function, A, w, c, coords, local_index, permutation, tables,
+                             values)
+
+    def codegen(context, builder, sig, args):
+        from llvmlite import ir
+
+        int_pointer, double_pointer = ir.IntType(64).as_pointer(), ir.DoubleType().as_pointer()
+        argument_types = [a.type for a in args[1:7]] + [int_pointer, double_pointer]
+        function_type = ir.FunctionType(ir.VoidType(), argument_types)
+        target = builder.inttoptr(args[0], function_type.as_pointer())
+        builder.call(target, list(args[1:7]) + [builder.inttoptr(args[7], int_pointer),
+                                                builder.inttoptr(args[8], double_pointer)])
+        return context.get_dummy_value()
+
+    return signature, codegen
