@@ -12,13 +12,19 @@ DEMOS = pathlib.Path(__file__).parents[1] / "demos"
 MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
-def test_xfem_plate_demo(tmp_path, ranks):
-    command = [sys.executable, str(DEMOS / "demo_xfem_plate.py")]
+def run_demo(tmp_path, name: str, ranks: int = 1, *arguments: str):
+    """Run demos/demo_<name>.py in ``tmp_path`` (under mpiexec for ranks > 1); it must succeed."""
+    command = [sys.executable, str(DEMOS / f"demo_{name}.py"), *arguments]
     if ranks > 1:
         command = [str(MPIEXEC), "-n", str(ranks), *command]
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result, command
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_xfem_plate_demo(tmp_path, ranks):
+    result, _ = run_demo(tmp_path, "xfem_plate", ranks)
     assert "strain energy" in result.stdout
     assert (tmp_path / "results" / "plate" / "plate_split.bp").exists()
     for name in ("plate_opened.png", "crack_path.png"):
@@ -28,12 +34,7 @@ def test_xfem_plate_demo(tmp_path, ranks):
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_cracked_bead_demo(tmp_path, ranks):
     """The bead with its initial crack, coarse and short: the crack opens and takes in fluid."""
-    command = [sys.executable, str(DEMOS / "demo_cracked_bead.py"), "--quick", "--end-time",
-               "2"]
-    if ranks > 1:
-        command = [str(MPIEXEC), "-n", str(ranks), *command]
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
+    run_demo(tmp_path, "cracked_bead", ranks, "--quick", "--end-time", "2")
     out = tmp_path / "results" / "cracked_bead"
     rows = read_csv(out / "history.csv")
     assert rows[-1]["time"] == pytest.approx(2.0)
@@ -48,10 +49,7 @@ def test_cracked_bead_demo(tmp_path, ranks):
 
 def test_growing_bead_demo(tmp_path):
     """The baseline with growth, coarse and up to the first propagation (t = 3.33 s there)."""
-    command = [sys.executable, str(DEMOS / "demo_growing_bead.py"), "--quick", "--end-time",
-               "3.4"]
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
+    result, _ = run_demo(tmp_path, "growing_bead", 1, "--quick", "--end-time", "3.4")
     out = tmp_path / "results" / "growing_bead"
     events = read_csv(out / "events.csv")
     assert [e["kind"] for e in events][:1] == ["propagate"] and events[0]["crack"] == "crack 0"
@@ -68,11 +66,7 @@ def test_growing_bead_demo(tmp_path):
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_swelling_square_demo(tmp_path, ranks):
     """The strip with a stiff skin, to t = 5 s: the surface crack opens and holds fluid."""
-    command = [sys.executable, str(DEMOS / "demo_swelling_square.py"), "--end-time", "5"]
-    if ranks > 1:
-        command = [str(MPIEXEC), "-n", str(ranks), *command]
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
+    result, command = run_demo(tmp_path, "swelling_square", ranks, "--end-time", "5")
     assert "mean opening" in result.stdout
     out = tmp_path / "results" / "swelling_square"
     rows = read_csv(out / "history.csv")
@@ -104,11 +98,7 @@ def test_swelling_square_demo(tmp_path, ranks):
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_swelling_bead_demo(tmp_path, ranks):
     """The flagship demo, coarse, to equilibrium: it swells and draws its pictures."""
-    command = [sys.executable, str(DEMOS / "demo_swelling_bead.py"), "--quick"]
-    if ranks > 1:
-        command = [str(MPIEXEC), "-n", str(ranks), *command]
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
+    run_demo(tmp_path, "swelling_bead", ranks, "--quick")
     out = tmp_path / "results" / "bead"
     rows = read_csv(out / "history.csv")
     assert rows[-1]["outer_radius"] > rows[0]["outer_radius"]
