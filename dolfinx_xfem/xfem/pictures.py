@@ -244,8 +244,9 @@ def draw_triangles(triangles: np.ndarray, values: np.ndarray, filename: str | pa
             lines = np.concatenate([lines, np.asarray(cracks, dtype=float).reshape(-1, 2, 2)])
         ax.add_collection(LineCollection(lines, colors="0.15", linewidths=0.8, linestyles="--",
                                          zorder=3))
-        handles.append(Line2D([], [], ls="--", lw=0.8, color="0.15",
-                              label="undeformed outline and cracks"))
+        with_cracks = cracks is not None and len(cracks) > 0
+        handles.append(Line2D([], [], ls="--", lw=0.8, color="0.15", label="undeformed outline"
+                              + (" and cracks" if with_cracks else "")))
     ax.set_xlim(box[0], box[1])
     ax.set_ylim(box[2], box[3])
     ax.set_aspect("equal")
