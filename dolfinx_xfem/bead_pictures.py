@@ -14,7 +14,7 @@ from __future__ import annotations
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.xfem import QuadratureEvaluator, gather_split_grid
 from dolfinx_xfem.xfem.parallel import collective_errors
-from dolfinx_xfem.xfem.pictures import draw_triangles
+from dolfinx_xfem.xfem.pictures import coincident_vertices, draw_triangles
 
 import pathlib
 from collections.abc import Sequence
@@ -116,21 +116,18 @@ def _strength_contour_data(triangles: np.ndarray, values: np.ndarray, scale: flo
     Returns ``(points, triangles, point values)`` of a connected triangulation that contours
     smoothly; vertices on the two faces of an open crack stay apart.
     """
-    xy = triangles.reshape(-1, 2)
-    keys = np.round(xy / (1e-9 * scale)).astype(np.int64)
-    unique, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    tris = inverse.reshape(-1, 3)
+    first, tris = coincident_vertices(triangles, scale)
     e1, e2 = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
     area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     keep = (np.isfinite(values) & (area > 0) & (tris[:, 0] != tris[:, 1])
             & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2]))
-    total, weight = np.zeros(len(unique)), np.zeros(len(unique))
+    total, weight = np.zeros(len(first)), np.zeros(len(first))
     for j in range(3):
         np.add.at(total, tris[keep, j], (area * values)[keep])
         np.add.at(weight, tris[keep, j], area[keep])
     with np.errstate(invalid="ignore", divide="ignore"):
         point_values = total / weight
-    return xy[first], tris[keep], point_values
+    return triangles.reshape(-1, 2)[first], tris[keep], point_values
 
 
 def view_box(outer_radius: float) -> tuple[float, float, float, float]:
@@ -144,10 +141,9 @@ def strength_marks(strength: float, outer_radius: float, *, quantity: str,
                    values: np.ndarray | None = None, outline: bool = True):
     """A ``decorate`` for :func:`~dolfinx_xfem.xfem.pictures.draw_triangles`: the strength.
 
-    Draws the undeformed outline (the circle of ``outer_radius``, dashed; unless not
-    ``outline``), marks ``strength``
-    on the colour bar and, given the drawn ``triangles`` (m, 3, 2) with their cell
-    ``values`` (m,), the contour where the stress reaches it.
+    Marks ``strength`` on the colour bar; draws the undeformed outline, the circle of
+    ``outer_radius``, dashed (if ``outline``); and, given the drawn ``triangles`` (m, 3, 2)
+    with their cell ``values`` (m,), the contour where the stress reaches it.
     """
     from matplotlib.lines import Line2D
     from matplotlib.tri import Triangulation

@@ -25,7 +25,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Picture", "SplitTriangles", "boundary_edges", "colour_range", "draw_triangles",
+__all__ = ["Picture", "SplitTriangles", "boundary_edges", "coincident_vertices", "colour_range",
+           "draw_triangles",
            "gather_split_triangles", "plot_field"]
 
 SEQUENTIAL, DIVERGING = "viridis", "RdBu_r"
@@ -120,15 +121,24 @@ def gather_split_triangles(enrichment: Enrichment, w, field: int, *,
     return SplitTriangles(*(np.concatenate([p[i] for p in parts]) for i in range(4)))
 
 
+def coincident_vertices(triangles: np.ndarray, scale: float):
+    """(first, ids): the triangles' vertices (m, 3, 2) merged where closer than 1e-9 × scale.
+
+    ``ids`` (m, 3) numbers each triangle's vertices by merged vertex; ``first`` is, for each
+    merged vertex, the index of one of its copies in ``triangles.reshape(-1, 2)``.
+    """
+    keys = np.round(triangles.reshape(-1, 2) / (1e-9 * scale)).astype(np.int64)
+    _, first, ids = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return first, ids.reshape(-1, 3)
+
+
 def boundary_edges(triangles: np.ndarray, scale: float) -> np.ndarray:
     """The edges (k, 2, 2) that belong to one triangle only: the outline, and crack faces.
 
-    Vertices closer than 1e-9 × ``scale`` are taken as one, so triangles that are listed
-    with their own copies of shared vertices (a split mesh) still join.
+    Vertices are merged by :func:`coincident_vertices`, so triangles that are listed with
+    their own copies of shared vertices (a split mesh) still join.
     """
-    keys = np.round(triangles.reshape(-1, 2) / (1e-9 * scale)).astype(np.int64)
-    _, ids = np.unique(keys, axis=0, return_inverse=True)
-    ids = ids.reshape(-1, 3)
+    _, ids = coincident_vertices(triangles, scale)
     edges = np.concatenate([ids[:, [0, 1]], ids[:, [1, 2]], ids[:, [2, 0]]])
     where = np.concatenate([np.stack([triangles[:, i], triangles[:, j]], axis=1)
                             for i, j in ((0, 1), (1, 2), (2, 0))])
