@@ -25,6 +25,7 @@ Nothing physical happens here: the numbers come from the FFCx kernel of the user
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numba
 import numpy as np
@@ -179,7 +180,7 @@ def build_wrapper(kernel_address: int, rank: int, arguments: list[SpaceTable],
         np.asarray(layout.b_offsets, dtype=np.int64),
         np.asarray(layout.shift_offsets, dtype=np.int64)], [hist_L, fixed_values])
     tables_address, values_address = np.int64(tables.ctypes.data), np.int64(values.ctypes.data)
-    run = np.int64(_run_packed.address)
+    run = _run_packed_address()
 
     @numba.cfunc(_UFCX_SIGNATURE, nopython=True)
     def wrapper(A_, w_, c_, coords_, local_index_, permutation_, custom_data_):
@@ -354,10 +355,8 @@ def _vector(t, j):
     return t[t[base]:t[base] + t[base + 1]]
 
 
-@numba.cfunc(nbtypes.void(*_UFCX_SIGNATURE.args[:6], nbtypes.CPointer(nbtypes.int64),
-                          nbtypes.CPointer(nbtypes.float64)), nopython=True, cache=True)
 def _run_packed(A_, w_, c_, coords_, local_index_, permutation_, tables_, values_):
-    """:func:`_run` with the tables of :func:`_pack`: compiled once, cached on disk by numba."""
+    """:func:`_run` with the tables of :func:`_pack`, as a cfunc (:func:`_run_packed_address`)."""
     t = numba.carray(tables_, (1,))
     t = numba.carray(tables_, (t[0],))
     v = numba.carray(values_, (max(t[2], 1),))
@@ -368,6 +367,18 @@ def _run_packed(A_, w_, c_, coords_, local_index_, permutation_, tables_, values
          _int_table(t, 2), _int_table(t, 3), _int_table(t, 4), _int_table(t, 5),
          _int_table(t, 6), hist_L, _int_table(t, 7), fixed_values, _vector(t, 8),
          _vector(t, 9), _vector(t, 10))
+
+
+@functools.cache
+def _run_packed_address() -> np.int64:
+    """The address of :func:`_run_packed` compiled as a cfunc, on first use.
+
+    Compiled when the first wrapper is built, not at import, and loaded from numba's disk
+    cache after the first run on a machine.
+    """
+    signature = nbtypes.void(*_UFCX_SIGNATURE.args[:6], nbtypes.CPointer(nbtypes.int64),
+                             nbtypes.CPointer(nbtypes.float64))
+    return np.int64(numba.cfunc(signature, nopython=True, cache=True)(_run_packed).address)
 
 
 @intrinsic
