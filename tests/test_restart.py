@@ -11,6 +11,12 @@ numbers the column is computed from:
 * stresses and potentials [MPa]: at least |μ₀| (0.35 MPa), the size of μ and π that the total
   stress and the boundary potential are made of;
 * the swelling area ∫ J dΩ₀ − A: its largest value plus the bead's area A = π R²;
+* the fluid uptake, the sum over the steps of the held mass rows' residual: the same. With
+  η = 1 the mass rows sum to ∫(J − J_n) dΩ₀ (+ the cracks' change), so the held rows equal that
+  less the free rows' residual, which Newton leaves at a size set by ∫ J φ_i dΩ₀ in every row:
+  the uptake is resolved as the swelling area is (measured, the cracked run resumed from 2
+  ranks on 1: 6.7e-15 mm² on one machine, 2.9e-14 mm² on another, 1.03e-12 of the uptake's own
+  largest value);
 * dt, the controller's output, and t, the sum of the dt: dt_next = dt · 0.9 √(tol / e) with
   e = |μ − μ_pred| / scale ≈ tol, so a relative change δ of μ changes e by δ / tol and dt by
   δ / (2 tol): these are compared to 1e-12 / (2 × error_tolerance).
@@ -76,7 +82,7 @@ def _assert_same_run(a, b, exact: bool, tolerance: float = TOLERANCE):
     scale = np.maximum(np.abs(history_a), 1e-300).max(axis=0)
     mu0 = abs(history_a[0, names == "boundary_chemical_potential"][0])
     scale[units == "MPa]"] = np.maximum(scale[units == "MPa]"], mu0)
-    scale[names == "swelling_area"] += np.pi * 0.5**2
+    scale[np.isin(names, ["swelling_area", "fluid_uptake"])] += np.pi * 0.5**2
     bound = np.where(np.isin(names, ["dt", "time"]), tolerance / (2 * 2e-3), tolerance) * scale
     bound[iterations] = np.inf
     worst = np.max(np.abs(history_a - history_b), axis=0) / bound
