@@ -46,10 +46,10 @@ dolfinx = import_dolfinx()
 from mpi4py import MPI  # noqa: E402
 
 __all__ = ["BeadCrack", "BeadCracks", "BeadObservables", "BeadResult", "BeadStudy",
-           "Discretisation", "Loading", "OutputOptions", "bead_study_to_toml",
-           "CrackProfileWriter", "create_bead_growth", "create_bead_problem", "load_bead_study",
-           "radial_crack", "resume_bead_study", "run_bead_study",
-           "shortened_study"]
+           "Discretisation", "Loading", "OutputOptions", "bead_study_from_table",
+           "bead_study_to_toml", "CrackProfileWriter", "create_bead_growth",
+           "create_bead_problem", "load_bead_study", "radial_crack", "resume_bead_study",
+           "run_bead_study", "shortened_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -241,11 +241,23 @@ def load_bead_study(path: str | pathlib.Path) -> BeadStudy:
     Raises:
         ParameterError: naming the missing, unknown or invalid key.
     """
-    table = read_toml(path)
+    return bead_study_from_table(read_toml(path), str(path))
+
+
+def bead_study_from_table(table: dict, where: str = "study") -> BeadStudy:
+    """A :class:`BeadStudy` from a parsed TOML table that gives every parameter.
+
+    Args:
+        table: the study's tables (as :func:`tomllib.loads` gives them).
+        where: what the table is (a file name), for messages.
+
+    Raises:
+        ParameterError: naming the missing, unknown or invalid key.
+    """
     known = set(_SECTIONS) | {"materials"}
     unknown = sorted(set(table) - known)
     if unknown:
-        raise ParameterError(f"{path}: unknown TOML table(s) {unknown}; allowed {sorted(known)}")
+        raise ParameterError(f"{where}: unknown TOML table(s) {unknown}; allowed {sorted(known)}")
     sections = {name: dataclass_from_table(cls, table.get(name), name)
                 for name, cls in _SECTIONS.items()}
     materials_table = table.get("materials")
@@ -361,6 +373,7 @@ HISTORY_UNITS = {
     "boundary_chemical_potential": "MPa", "outer_radius": "mm", "swelling_area": "mm²",
     "fluid_uptake": "mm²", "min_fluid_fraction": "-", "shell_hoop_effective_stress": "MPa",
     "shell_hoop_total_stress": "MPa", "max_shell_hoop_effective_stress": "MPa",
+    "middle_hoop_effective_stress": "MPa",
     "crack_length": "mm", "mean_opening": "mm", "crack_fluid_volume": "mm²",
     "leak_off_rate": "mm²/s"}
 """The units of the history's columns (areas and volumes per mm of thickness)."""
@@ -384,26 +397,32 @@ class BeadObservables:
         dx_shell = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags,
                                subdomain_id=BEAD_CELL_TAGS["shell"],
                                metadata={"quadrature_degree": 4})
+        dx_middle = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags,
+                                subdomain_id=BEAD_CELL_TAGS["middle"],
+                                metadata={"quadrature_degree": 4})
         self.hoop_effective = hoop_stress(problem, problem.effective_stress())
         self.hoop_total = hoop_stress(problem, problem.total_stress())
         self._outer_length = problem.assemble_scalar(1.0 * ds_outer)
         self._shell_area = problem.assemble_scalar(1.0 * dx_shell)
+        middle_area = problem.assemble_scalar(1.0 * dx_middle)
         dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 4})
         self._area = problem.assemble_scalar(1.0 * dx)
         problem.add_quantity("shell_hoop_effective_stress", self.hoop_effective * dx_shell)
         problem.add_quantity("shell_hoop_total_stress", self.hoop_total * dx_shell)
+        problem.add_quantity("middle_hoop_effective_stress", self.hoop_effective * dx_middle)
         if not self.cracked:
             problem.add_quantity("outer_radius", ufl.sqrt(ufl.dot(x, x)) * ds_outer)
         self._scale = {"gel_volume": 1.0, "outer_radius": self._outer_length,
                        "shell_hoop_effective_stress": self._shell_area,
-                       "shell_hoop_total_stress": self._shell_area}
+                       "shell_hoop_total_stress": self._shell_area,
+                       "middle_hoop_effective_stress": middle_area}
         self._shell_cells = cell_tags.find(BEAD_CELL_TAGS["shell"])
         self._shell_cells = self._shell_cells[
             self._shell_cells < mesh.topology.index_map(2).size_local]
         self._max_hoop = problem.expression_at_quadrature_points(self.hoop_effective, 4)
 
     def mean(self, name: str) -> float:
-        """Mean over the outer surface (radius) or over the shell's reference area (stresses).
+        """Mean over the outer surface (radius) or over the layer's reference area (stresses).
 
         ``gel_volume`` is the total ∫ J dΩ₀ instead.
         """
@@ -431,6 +450,7 @@ class BeadObservables:
             "shell_hoop_effective_stress": lambda r: self.mean("shell_hoop_effective_stress"),
             "shell_hoop_total_stress": lambda r: self.mean("shell_hoop_total_stress"),
             "max_shell_hoop_effective_stress": lambda r: self.max_shell_hoop_effective_stress(),
+            "middle_hoop_effective_stress": lambda r: self.mean("middle_hoop_effective_stress"),
         }
         if self.cracked:
             del columns["outer_radius"], columns["max_shell_hoop_effective_stress"]

@@ -1,4 +1,7 @@
-"""Command line: ``dolfinx-xfem run study.toml`` runs a bead study; ``template`` writes one.
+"""Command line: ``dolfinx-xfem run study.toml`` runs a bead study; ``sweep`` runs many.
+
+``dolfinx-xfem template FILE`` writes the paper's study; ``dolfinx-xfem sweep FILE`` runs the
+cases of a sweep file (:mod:`dolfinx_xfem.sweep`).
 
 A user's mistake is one message, never a traceback: the study file (missing, a folder,
 unreadable, not UTF-8, not TOML, a missing, unknown or invalid key), the run folder (a file, not
@@ -92,6 +95,23 @@ def _parser() -> argparse.ArgumentParser:
                           "dolfinx_xfem.meshes.MAX_BEAD_CELLS)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--quiet", action="store_true", help="log warnings only")
+    sweep = sub.add_parser(
+        "sweep", help="run (or resume) a sweep of bead studies from a TOML sweep file",
+        description="Run every case of a sweep file, each as its own process, several at once "
+                    "(or on a dask.distributed cluster); a case's results go to its own folder "
+                    "and summary.csv gets a row as each finishes. Run it again to resume: "
+                    "finished cases are skipped, interrupted ones resume from their checkpoint. "
+                    "See dolfinx_xfem.sweep for the file's format.")
+    sweep.add_argument("file", type=pathlib.Path, help="the sweep file (TOML)")
+    sweep.add_argument("--workers", type=_positive_int, metavar="N",
+                       help="cases at once (default: [sweep] workers, or cores // ranks)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the cases on the workers of this dask.distributed scheduler "
+                            "(tcp://host:8786); they must see the sweep's folder")
+    sweep.add_argument("--retry-failed", action="store_true",
+                       help="run the cases that failed before again, from the start")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.add_argument("--quiet", action="store_true", help="log warnings only")
     template = sub.add_parser("template", help="write the paper's study as a TOML file")
     template.add_argument("path", type=pathlib.Path, help="file to write")
     template.add_argument("--overwrite", action="store_true", help="replace an existing file")
@@ -210,7 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     agreement = _Agreement(comm)
     code, message = EXIT_OK, None
     try:
-        {"run": _run, "template": _template}[args.command](args, comm, agreement)
+        {"run": _run, "sweep": _sweep, "template": _template}[args.command](args, comm,
+                                                                           agreement)
     except (Exception, KeyboardInterrupt) as err:
         code, message = _classify(err)
     code, message = agreement.finish(code, message)
@@ -237,6 +258,28 @@ def _template(args, comm, agreement: _Agreement) -> None:
     agreement.check(write, rank_0_only=True)
     if comm.rank == 0:
         print(f"wrote {path}")
+
+
+def _sweep(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem import sweep
+    from dolfinx_xfem.logging_utils import configure_logging
+
+    if comm.size > 1:
+        raise ValueError("run the sweep itself as one process: the ranks of each case are "
+                         "[sweep] ranks in the sweep file")
+    configure_logging(comm, logging.WARNING if args.quiet else logging.INFO)
+    plan = sweep.load_sweep(args.file)
+    result = sweep.run_sweep(plan, workers=args.workers, scheduler=args.scheduler,
+                             retry_failed=args.retry_failed, progress=not args.no_progress)
+    print(f"summary: {result.summary}")
+    if result.failed:
+        raise _Stop(EXIT_FAILED, f"dolfinx-xfem: {len(result.failed)} of {len(plan.cases)} "
+                                 f"cases failed: {', '.join(result.failed)} (their case.log says "
+                                 f"why; --retry-failed runs them again)")
+    busy = [name for name, s in result.status.items() if s == "busy"]
+    if busy:
+        raise _Stop(EXIT_FAILED, f"dolfinx-xfem: {len(busy)} cases are run by another "
+                                 f"process: {', '.join(busy)} (run the sweep again when it ends)")
 
 
 def _run(args, comm, agreement: _Agreement) -> None:

@@ -36,7 +36,7 @@ STAMP="$VENV/.dolfinx_xfem-installed"
 if [ ! -f "$STAMP" ] || [ "$ROOT/pyproject.toml" -nt "$STAMP" ]; then
     echo "[setup] installing dolfinx_xfem with dolfinx 0.11 into $VENV"
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e "$ROOT[dolfinx,test,docs]"
+    "$VENV/bin/python" -m pip install --quiet -e "$ROOT[dolfinx,test,docs,cluster]"
     touch "$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"

@@ -16,7 +16,8 @@ XFEM_MODULES = ["dolfinx_xfem.xfem"]
 HYDROGEL_MODULES = [
     "dolfinx_xfem", "dolfinx_xfem.physics", "dolfinx_xfem.models", "dolfinx_xfem.swelling",
     "dolfinx_xfem.time_stepping", "dolfinx_xfem.materials", "dolfinx_xfem.fracture",
-    "dolfinx_xfem.bead", "dolfinx_xfem.bead_pictures", "dolfinx_xfem.plotting",
+    "dolfinx_xfem.bead", "dolfinx_xfem.bead_pictures", "dolfinx_xfem.bead_results",
+    "dolfinx_xfem.sweep", "dolfinx_xfem.plotting",
     "dolfinx_xfem.meshes", "dolfinx_xfem.restart", "dolfinx_xfem.run_folder",
     "dolfinx_xfem.output", "dolfinx_xfem.parameters", "dolfinx_xfem.cli",
     "dolfinx_xfem.logging_utils",

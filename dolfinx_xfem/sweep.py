@@ -1,0 +1,511 @@
+"""Sweeps: many bead studies that differ in a few parameters, each run as its own process.
+
+A sweep file is TOML::
+
+    [sweep]
+    name = "Fig. 2: shell shear modulus"   # a title
+    base = "../demos/growing_bead.toml"    # the study every case starts from (relative to
+                                           # the sweep file)
+    directory = "results/fig2"             # the sweep's folder (relative to where it is run)
+    ranks = 1                              # MPI ranks of each case (optional; 1)
+    workers = 0                            # cases at once here (optional; 0: cores // ranks)
+
+    [grid]                                 # every combination of these values (optional)
+    "materials.shell.shear_modulus" = [2.0, 3.0, 3.5, 4.5]
+
+    [[cases]]                              # cases, each a set of changes (optional)
+    name = "weak shell"                    # its folder's name (optional)
+    "materials.shell.ultimate_strength" = 0.48
+
+The cases are every ``[[cases]]`` entry combined with every point of the grid (no
+``[[cases]]``: the grid alone; neither: the base study). A key is a study key with its table,
+as in the study file (``time.end_time``). Every case is checked, as a whole study, before
+anything runs.
+
+Each case has its own folder in the sweep's: ``case.toml`` (its whole study), ``case.log``
+(what the run printed) and the run's results (:func:`dolfinx_xfem.bead.run_bead_study`). A
+case runs as ``python -m dolfinx_xfem run case.toml`` in its folder (under ``mpiexec -n ranks``
+if ranks > 1); several run at once (threads that wait for their processes), or on the workers
+of a dask.distributed cluster when a scheduler address is given (``pip install
+dolfinx_xfem[cluster]``; the workers must see the sweep's folder). ``summary.csv`` in the
+sweep's folder gets a row per finished case as it finishes: its status, parameters and the
+observables of :func:`dolfinx_xfem.bead_results.run_observables`.
+
+Run the sweep again to resume it: a finished case is skipped (a failed one too, unless
+``retry_failed``), an interrupted one resumes from its checkpoint (or starts again if it made
+none). A case that another process is still running (a sweep killed without its cases) is
+left to it: each running case holds a lock on its ``case.lock``.
+"""
+
+from __future__ import annotations
+
+from dolfinx_xfem.bead import bead_study_from_table, bead_study_to_toml
+from dolfinx_xfem.bead_results import OBSERVABLE_UNITS, run_observables
+from dolfinx_xfem.materials import ParameterError
+from dolfinx_xfem.parameters import read_text
+
+import concurrent.futures
+import copy
+import csv
+import dataclasses
+import fcntl
+import io
+import itertools
+import json
+import logging
+import math
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import time
+import tomllib
+
+__all__ = ["CASE_FILE", "SUMMARY_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
+           "run_sweep"]
+
+logger = logging.getLogger(__name__)
+
+CASE_FILE, LOG_FILE, LOCK_FILE, RECORD_FILE = "case.toml", "case.log", "case.lock", "case.json"
+SUMMARY_FILE = "summary.csv"
+SWEEP_KEYS = {"name": str, "base": str, "directory": str, "ranks": int, "workers": int}
+_OPTIONAL = {"ranks": 1, "workers": 0}
+_SINGLE_THREADED = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepCase:
+    """One case of a sweep: its folder's name, its changes to the base study, its study."""
+
+    name: str
+    changes: dict
+    """Dotted study key → value."""
+    study_text: str
+    """The case's whole study (TOML), with ``output.directory = "."``: its own folder."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    """A sweep file, read and checked: see the module's docstring."""
+
+    name: str
+    path: pathlib.Path
+    directory: pathlib.Path
+    ranks: int
+    workers: int
+    cases: list[SweepCase]
+    keys: list[str]
+    """The varied keys, in the order of the file."""
+
+    def folder(self, case: SweepCase) -> pathlib.Path:
+        """The case's folder."""
+        return self.directory / case.name
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """How the cases of a sweep stand after :func:`run_sweep`."""
+
+    status: dict[str, str]
+    """Case name → ``completed``, ``failed``, ``interrupted``, ``busy`` (run by another
+    process) or ``pending``."""
+    summary: pathlib.Path
+
+    @property
+    def failed(self) -> list[str]:
+        """The cases that failed."""
+        return [name for name, s in self.status.items() if s == "failed"]
+
+
+def load_sweep(path: str | pathlib.Path) -> Sweep:
+    """Read a sweep file and check every case as a whole study.
+
+    Raises:
+        ValueError: naming the file and what is wrong (a missing or unknown key, a grid that is
+            not a list of values, a case whose study is invalid, two cases of one name).
+    """
+    path = pathlib.Path(path)
+    try:
+        table = tomllib.loads(read_text(path, "sweep file"))
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"sweep file {path} is not valid TOML: {err}") from err
+    unknown = sorted(set(table) - {"sweep", "grid", "cases"})
+    if unknown:
+        raise ValueError(f"{path}: unknown table(s) {unknown}; a sweep file has [sweep], "
+                         f"[grid] and [[cases]]")
+    settings = _settings(path, table.get("sweep"))
+    base_path = (path.parent / settings["base"]).resolve()
+    try:
+        base = tomllib.loads(read_text(base_path, "base study"))
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: base study {base_path} is not valid TOML: {err}") from err
+    grid = table.get("grid", {})
+    if not isinstance(grid, dict):
+        raise ValueError(f"{path}: grid must be a table of lists of values")
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{path}: grid.{key} must be a non-empty list of values, got "
+                             f"{values!r}")
+    entries = table.get("cases", [{}])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ValueError(f"{path}: cases must be an array of tables ([[cases]])")
+    keys = list(dict.fromkeys([k for e in entries for k in e if k != "name"] + list(grid)))
+    cases = []
+    for entry, point in itertools.product(entries, itertools.product(*grid.values())):
+        changes = {k: v for k, v in entry.items() if k != "name"}
+        changes.update(zip(grid, point, strict=True))
+        name = _case_name(entry.get("name"), changes, keys)
+        cases.append(SweepCase(name, changes, _case_study(path, base, changes, name)))
+    names = [c.name for c in cases]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{path}: two cases have the name(s) {twice}: give them names, or "
+                         f"different values")
+    return Sweep(settings["name"], path, pathlib.Path(settings["directory"]), settings["ranks"],
+                 settings["workers"], cases, keys)
+
+
+def _settings(path: pathlib.Path, table) -> dict:
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: missing table [sweep] (with name, base and directory)")
+    unknown = sorted(set(table) - set(SWEEP_KEYS))
+    if unknown:
+        raise ValueError(f"{path}: unknown key(s) {['sweep.' + k for k in unknown]}; [sweep] "
+                         f"takes {', '.join(SWEEP_KEYS)}")
+    missing = [k for k in SWEEP_KEYS if k not in table and k not in _OPTIONAL]
+    if missing:
+        raise ValueError(f"{path}: missing key(s) {['sweep.' + k for k in missing]}")
+    settings = {**_OPTIONAL, **table}
+    for key, kind in SWEEP_KEYS.items():
+        if type(settings[key]) is not kind:
+            raise ValueError(f"{path}: sweep.{key} must be a {kind.__name__}, got "
+                             f"{settings[key]!r}")
+    if settings["ranks"] < 1 or settings["workers"] < 0:
+        raise ValueError(f"{path}: sweep.ranks must be at least 1 and sweep.workers at least 0 "
+                         f"(0: as many as the cores allow)")
+    if not settings["name"].strip() or not settings["directory"].strip():
+        raise ValueError(f"{path}: sweep.name and sweep.directory must not be empty")
+    return settings
+
+
+def _case_study(path: pathlib.Path, base: dict, changes: dict, name: str) -> str:
+    """The case's whole study as TOML text, checked."""
+    from dolfinx_xfem import meshes
+
+    table = copy.deepcopy(base)
+    for key, value in changes.items():
+        if key == "output.directory":
+            raise ValueError(f"{path}: a case cannot set output.directory: its folder is "
+                             f"the sweep's directory / its name")
+        *parents, last = key.split(".")
+        node = table
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or last not in node:
+            raise ValueError(f"{path}: case {name!r}: the base study has no key {key}")
+        node[last] = value
+    table.setdefault("output", {})["directory"] = "."
+    try:
+        study = bead_study_from_table(table, f"case {name!r}")
+        meshes.check_cell_count(study.geometry)
+    except ParameterError as err:
+        raise ValueError(f"{path}: case {name!r}: {err}") from err
+    except ValueError as err:
+        raise ValueError(f"{path}: case {name!r}: {err}") from err
+    return bead_study_to_toml(study)
+
+
+def _case_name(given, changes: dict, keys: list[str]) -> str:
+    """The case's folder name: the given one, or its changes (``shear_modulus=2``)."""
+    if given is not None:
+        if not isinstance(given, str) or not given.strip():
+            raise ValueError(f"a case's name must be a non-empty string, got {given!r}")
+        text = given
+    elif not changes:
+        text = "base"
+    else:
+        last = [k.split(".")[-1] for k in keys]
+        short = {k: s if last.count(s) == 1 else k for k, s in zip(keys, last, strict=True)}
+        text = ",".join(f"{short[k]}={_format(v)}" for k, v in changes.items())
+    return re.sub(r"[^A-Za-z0-9._,=+@-]", "_", text.strip())
+
+
+def _format(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return "+".join(_format(v) for v in value)
+    return str(value)
+
+
+# -- running -----------------------------------------------------------------------------------
+def run_case_process(command: list[str], folder: str) -> tuple[int, float]:
+    """Run one case's command in its folder, its output appended to ``case.log``.
+
+    This is what a thread here, or a dask worker, runs; the case's BLAS and OpenMP get one
+    thread unless the environment says otherwise (a case per core). Returns the exit code and
+    the seconds it took.
+    """
+    start = time.monotonic()
+    folder = pathlib.Path(folder)
+    env = dict(os.environ)
+    for name in _SINGLE_THREADED:
+        env.setdefault(name, "1")
+    with open(folder / LOG_FILE, "a", encoding="utf-8") as log:
+        log.write(f"\n$ {' '.join(command)}\n")
+        log.flush()
+        code = subprocess.run(command, cwd=folder, stdout=log, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, env=env, check=False).returncode
+    return code, time.monotonic() - start
+
+
+def _launcher(ranks: int) -> list[str]:
+    if ranks == 1:
+        return [sys.executable]
+    beside = pathlib.Path(sys.executable).parent / "mpiexec"
+    return [str(beside) if beside.exists() else "mpiexec", "-n", str(ranks), sys.executable]
+
+
+def _outcome(folder: pathlib.Path) -> str:
+    """The run's outcome as its provenance records it; ``pending`` if it has none."""
+    try:
+        return json.loads((folder / "provenance.json").read_text(encoding="utf-8"))["outcome"]
+    except (OSError, ValueError, KeyError):
+        return "pending"
+
+
+class _CaseLock:
+    """``case.lock``, held (flock) by the process that runs the case and its children."""
+
+    def __init__(self, folder: pathlib.Path):
+        self.fd = os.open(folder / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self.fd)
+            self.fd = None
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
+def _prepare(sweep: Sweep) -> None:
+    """Make the folders and write each case's study; refuse a folder of another case."""
+    for case in sweep.cases:
+        folder = sweep.folder(case)
+        folder.mkdir(parents=True, exist_ok=True)
+        existing = folder / CASE_FILE
+        if existing.exists():
+            if existing.read_text(encoding="utf-8") != case.study_text:
+                raise ValueError(
+                    f"{folder} holds another study than case {case.name!r} of {sweep.path} (was "
+                    f"the base study or the sweep file changed?): remove the folder, or give the "
+                    f"sweep another directory")
+        else:
+            existing.write_text(case.study_text, encoding="utf-8")
+
+
+def _command(sweep: Sweep, folder: pathlib.Path, retry_failed: bool) -> list[str] | None:
+    """The command that takes the case on, or None if it is finished."""
+    outcome = _outcome(folder)
+    run = [*_launcher(sweep.ranks), "-m", "dolfinx_xfem", "run"]
+    if outcome == "completed" or (outcome == "failed" and not retry_failed):
+        return None
+    if outcome in ("running", "interrupted") and (folder / "checkpoint.h5").exists():
+        return [*run, "--resume", ".", "--no-progress"]
+    return [*run, CASE_FILE, "--no-progress", *(["--overwrite"] if outcome != "pending" else [])]
+
+
+def run_sweep(sweep: Sweep, *, workers: int | None = None, scheduler: str | None = None,
+              retry_failed: bool = False, progress: bool = True) -> SweepResult:
+    """Run (or resume) the cases of a sweep; ``summary.csv`` grows as they finish.
+
+    Args:
+        sweep: from :func:`load_sweep`.
+        workers: cases at once here (default: the sweep's ``workers``; 0: cores // ranks).
+            Not used with a scheduler, whose workers take the cases as they come.
+        scheduler: address of a dask.distributed scheduler (``tcp://host:8786``) to run the
+            cases on its workers.
+        retry_failed: run failed cases again (from the start).
+        progress: a progress bar on a terminal, else a log line per finished case.
+
+    Returns:
+        how every case stands. A case that fails does not stop the others.
+    """
+    _prepare(sweep)
+    status = {case.name: _outcome(sweep.folder(case)) for case in sweep.cases}
+    todo, locks = [], {}
+    for case in sweep.cases:
+        folder = sweep.folder(case)
+        command = _command(sweep, folder, retry_failed)
+        if command is None:
+            continue
+        lock = _CaseLock(folder)
+        if lock.fd is None:
+            logger.warning("case %s is being run by another process: left to it", case.name)
+            status[case.name] = "busy"
+            continue
+        locks[case.name] = lock
+        todo.append((case, command))
+    summary = _Summary(sweep)
+    summary.write(status)
+    count = workers if workers is not None else sweep.workers
+    count = count or max(1, (os.cpu_count() or 1) // sweep.ranks)
+    done = sum(s in ("completed", "failed") for s in status.values())
+    bar = _Progress(len(sweep.cases), done, progress and bool(todo))
+    logger.info("sweep %s: %d cases, %d to run (%s)", sweep.name, len(sweep.cases), len(todo),
+                f"scheduler {scheduler}" if scheduler else f"{min(count, len(todo))} at once")
+    try:
+        with _executor(scheduler, count) as submit:
+            futures = {}
+            for case, command in todo:
+                status[case.name] = "queued"
+                futures[submit(command, str(sweep.folder(case).resolve()))] = case
+            for future in _as_completed(futures, scheduler):
+                case = futures[future]
+                code, seconds = future.result()
+                locks.pop(case.name).release()
+                folder = sweep.folder(case)
+                outcome = _outcome(folder)
+                status[case.name] = outcome if code == 0 or outcome != "completed" else "failed"
+                if status[case.name] in ("running", "pending"):  # it died without a word
+                    status[case.name] = "failed"
+                (folder / RECORD_FILE).write_text(json.dumps(
+                    {"exit_code": code, "seconds": seconds, "status": status[case.name]}) + "\n",
+                    encoding="utf-8")
+                summary.write(status)
+                bar.finished(case.name, status[case.name], seconds, status)
+                if status[case.name] == "failed":
+                    logger.warning("case %s failed (exit code %d): %s", case.name, code,
+                                   _last_line(folder / LOG_FILE))
+    except KeyboardInterrupt:
+        for name, s in status.items():
+            if s == "queued":
+                status[name] = _outcome(sweep.directory / name)
+        summary.write(status)
+        raise
+    finally:
+        bar.close()
+        for lock in locks.values():
+            lock.release()
+    return SweepResult(status, summary.path)
+
+
+class _executor:
+    """``submit(command, folder)`` → a future: on threads here, or on dask workers."""
+
+    def __init__(self, scheduler: str | None, workers: int):
+        self.scheduler, self.workers = scheduler, workers
+
+    def __enter__(self):
+        if self.scheduler is None:
+            self.pool = concurrent.futures.ThreadPoolExecutor(self.workers)
+            return lambda *args: self.pool.submit(run_case_process, *args)
+        try:
+            from distributed import Client
+        except ImportError as err:
+            raise ValueError("a scheduler needs dask.distributed: pip install "
+                             "'dolfinx_xfem[cluster]'") from err
+        try:
+            self.pool = Client(self.scheduler, timeout="20s")
+        except OSError as err:
+            raise ValueError(f"cannot reach the dask scheduler at {self.scheduler}: {err}"
+                             ) from err
+        return lambda *args: self.pool.submit(run_case_process, *args, pure=False)
+
+    def __exit__(self, kind, error, trace):
+        if self.scheduler is None:
+            self.pool.shutdown(wait=kind is None, cancel_futures=True)
+        else:
+            self.pool.close()
+        return False
+
+
+def _as_completed(futures, scheduler):
+    if scheduler is None:
+        return concurrent.futures.as_completed(futures)
+    from distributed import as_completed
+
+    return as_completed(list(futures))
+
+
+class _Summary:
+    """``summary.csv``: a row per finished case, rewritten (atomically) as each finishes."""
+
+    def __init__(self, sweep: Sweep):
+        self.sweep = sweep
+        self.path = sweep.directory / SUMMARY_FILE
+
+    def write(self, status: dict) -> None:
+        header = ["case", "status", "exit_code", "wall_time [s]", *self.sweep.keys,
+                  *(f"{n} [{u}]" if u else n for n, u in OBSERVABLE_UNITS.items())]
+        rows = []
+        for case in self.sweep.cases:
+            if status[case.name] not in ("completed", "failed", "interrupted"):
+                continue
+            folder = self.sweep.folder(case)
+            record = _read_json(folder / RECORD_FILE)
+            try:
+                observed = run_observables(folder)
+            except (OSError, ValueError, KeyError):  # the run made no history
+                observed = {}
+            rows.append([case.name, status[case.name], record.get("exit_code", ""),
+                         _number(record.get("seconds", "")),
+                         *(_format(case.changes.get(k, "")) for k in self.sweep.keys),
+                         *(_number(observed.get(n, "")) for n in OBSERVABLE_UNITS)])
+        text = io.StringIO()
+        csv.writer(text).writerows([header, *rows])
+        temporary = self.path.with_name(self.path.name + ".tmp")
+        temporary.write_text(text.getvalue(), encoding="utf-8")
+        os.replace(temporary, self.path)
+
+
+def _last_line(path: pathlib.Path) -> str:
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as err:
+        return f"(no {path.name}: {err})"
+    return next((line for line in reversed(lines) if line.strip()), "(it printed nothing)")
+
+
+def _read_json(path: pathlib.Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _number(value):
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    return value
+
+
+class _Progress:
+    """Cases done, running and failed: a bar on a terminal, else a log line per case."""
+
+    def __init__(self, total: int, done: int, show: bool):
+        self.total, self.done = total, done
+        self.bar = None
+        if show and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, unit="case", dynamic_ncols=True)
+
+    def finished(self, name: str, outcome: str, seconds: float, status: dict) -> None:
+        self.done += 1
+        to_go = sum(s == "queued" for s in status.values())
+        failed = sum(s == "failed" for s in status.values())
+        if self.bar is not None:
+            self.bar.set_postfix(running_or_queued=to_go, failed=failed, refresh=False)
+            self.bar.update()
+        else:
+            logger.info("[%d/%d] %s: %s after %.0f s; %d running or queued, %d failed",
+                        self.done, self.total, name, outcome, seconds, to_go, failed)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
