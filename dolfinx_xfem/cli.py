@@ -102,7 +102,8 @@ def _parser() -> argparse.ArgumentParser:
                     "and summary.csv gets a row as each finishes. Run it again to resume: "
                     "finished cases are skipped, interrupted ones resume from their checkpoint. "
                     "See dolfinx_xfem.sweep for the file's format.")
-    sweep.add_argument("file", type=pathlib.Path, help="the sweep file (TOML)")
+    sweep.add_argument("files", type=pathlib.Path, nargs="+", metavar="FILE",
+                       help="sweep files (TOML); several run together, a case they share once")
     sweep.add_argument("--workers", type=_positive_int, metavar="N",
                        help="cases at once (default: [sweep] workers, or cores // ranks)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
@@ -268,12 +269,12 @@ def _sweep(args, comm, agreement: _Agreement) -> None:
         raise ValueError("run the sweep itself as one process: the ranks of each case are "
                          "[sweep] ranks in the sweep file")
     configure_logging(comm, logging.WARNING if args.quiet else logging.INFO)
-    plan = sweep.load_sweep(args.file)
-    result = sweep.run_sweep(plan, workers=args.workers, scheduler=args.scheduler,
+    plans = [sweep.load_sweep(path) for path in args.files]
+    result = sweep.run_sweep(plans, workers=args.workers, scheduler=args.scheduler,
                              retry_failed=args.retry_failed, progress=not args.no_progress)
-    print(f"summary: {result.summary}")
+    print("summary: " + ", ".join(map(str, result.summaries)))
     if result.failed:
-        raise _Stop(EXIT_FAILED, f"dolfinx-xfem: {len(result.failed)} of {len(plan.cases)} "
+        raise _Stop(EXIT_FAILED, f"dolfinx-xfem: {len(result.failed)} of {len(result.status)} "
                                  f"cases failed: {', '.join(result.failed)} (their case.log says "
                                  f"why; --retry-failed runs them again)")
     busy = [name for name, s in result.status.items() if s == "busy"]

@@ -27,9 +27,14 @@ Each case has its own folder in the sweep's: ``case.toml`` (its whole study), ``
 case runs as ``python -m dolfinx_xfem run case.toml`` in its folder (under ``mpiexec -n ranks``
 if ranks > 1); several run at once (threads that wait for their processes), or on the workers
 of a dask.distributed cluster when a scheduler address is given (``pip install
-dolfinx_xfem[cluster]``; the workers must see the sweep's folder). ``summary.csv`` in the
-sweep's folder gets a row per finished case as it finishes: its status, parameters and the
-observables of :func:`dolfinx_xfem.bead_results.run_observables`.
+dolfinx_xfem[cluster]``; the workers must see the sweep's folder, and run the same Python).
+``<sweep file's stem>.summary.csv`` in the sweep's folder gets a row per finished case as it
+finishes: its status, parameters and the observables of
+:func:`dolfinx_xfem.bead_results.run_observables`.
+
+Sweeps may share a directory: a case of the same name and study in several of them is one
+folder, run once (``dolfinx-xfem sweep studies/paper/*.toml`` runs the paper's baseline once
+for all its studies).
 
 Run the sweep again to resume it: a finished case is skipped (a failed one too, unless
 ``retry_failed``), an interrupted one resumes from its checkpoint (or starts again if it made
@@ -62,13 +67,12 @@ import sys
 import time
 import tomllib
 
-__all__ = ["CASE_FILE", "SUMMARY_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
+__all__ = ["CASE_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
            "run_sweep"]
 
 logger = logging.getLogger(__name__)
 
 CASE_FILE, LOG_FILE, LOCK_FILE, RECORD_FILE = "case.toml", "case.log", "case.lock", "case.json"
-SUMMARY_FILE = "summary.csv"
 SWEEP_KEYS = {"name": str, "base": str, "directory": str, "ranks": int, "workers": int}
 _OPTIONAL = {"ranks": 1, "workers": 0}
 _SINGLE_THREADED = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -102,19 +106,25 @@ class Sweep:
         """The case's folder."""
         return self.directory / case.name
 
+    @property
+    def summary_path(self) -> pathlib.Path:
+        """The sweep's summary: ``<directory>/<sweep file's stem>.summary.csv``."""
+        return self.directory / f"{self.path.stem}.summary.csv"
+
 
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
     """How the cases of a sweep stand after :func:`run_sweep`."""
 
     status: dict[str, str]
-    """Case name → ``completed``, ``failed``, ``interrupted``, ``busy`` (run by another
-    process) or ``pending``."""
-    summary: pathlib.Path
+    """Case folder (from the working directory) → ``completed``, ``failed``, ``interrupted``,
+    ``busy`` (run by another process) or ``pending``."""
+    summaries: list[pathlib.Path]
+    """The summary of each sweep."""
 
     @property
     def failed(self) -> list[str]:
-        """The cases that failed."""
+        """The cases that failed (their folders)."""
         return [name for name, s in self.status.items() if s == "failed"]
 
 
@@ -240,14 +250,14 @@ def _format(value) -> str:
 
 
 # -- running -----------------------------------------------------------------------------------
-def run_case_process(command: list[str], folder: str) -> tuple[int, float]:
+def run_case_process(command: list[str], folder: str) -> tuple[int, float, float]:
     """Run one case's command in its folder, its output appended to ``case.log``.
 
     This is what a thread here, or a dask worker, runs; the case's BLAS and OpenMP get one
     thread unless the environment says otherwise (a case per core). Returns the exit code and
-    the seconds it took.
+    when the process started and ended (seconds since the epoch).
     """
-    start = time.monotonic()
+    start = time.time()
     folder = pathlib.Path(folder)
     env = dict(os.environ)
     for name in _SINGLE_THREADED:
@@ -257,7 +267,7 @@ def run_case_process(command: list[str], folder: str) -> tuple[int, float]:
         log.flush()
         code = subprocess.run(command, cwd=folder, stdout=log, stderr=subprocess.STDOUT,
                               stdin=subprocess.DEVNULL, env=env, check=False).returncode
-    return code, time.monotonic() - start
+    return code, start, time.time()
 
 
 def _launcher(ranks: int) -> list[str]:
@@ -292,26 +302,23 @@ class _CaseLock:
             self.fd = None
 
 
-def _prepare(sweep: Sweep) -> None:
-    """Make the folders and write each case's study; refuse a folder of another case."""
-    for case in sweep.cases:
-        folder = sweep.folder(case)
-        folder.mkdir(parents=True, exist_ok=True)
-        existing = folder / CASE_FILE
-        if existing.exists():
-            if existing.read_text(encoding="utf-8") != case.study_text:
-                raise ValueError(
-                    f"{folder} holds another study than case {case.name!r} of {sweep.path} (was "
-                    f"the base study or the sweep file changed?): remove the folder, or give the "
-                    f"sweep another directory")
-        else:
-            existing.write_text(case.study_text, encoding="utf-8")
+def _prepare(job: _Job) -> None:
+    """Make the case's folder and write its study; refuse a folder of another study."""
+    job.folder.mkdir(parents=True, exist_ok=True)
+    existing = job.folder / CASE_FILE
+    if not existing.exists():
+        existing.write_text(job.case.study_text, encoding="utf-8")
+    elif existing.read_text(encoding="utf-8") != job.case.study_text:
+        raise ValueError(f"{job.folder} holds another study than case {job.case.name!r} of "
+                         f"{job.sweep} (was the base study or the sweep file changed?): remove "
+                         f"the folder, or give the sweep another directory")
 
 
-def _command(sweep: Sweep, folder: pathlib.Path, retry_failed: bool) -> list[str] | None:
+def _command(job: _Job, retry_failed: bool) -> list[str] | None:
     """The command that takes the case on, or None if it is finished."""
+    folder = job.folder
     outcome = _outcome(folder)
-    run = [*_launcher(sweep.ranks), "-m", "dolfinx_xfem", "run"]
+    run = [*_launcher(job.ranks), "-m", "dolfinx_xfem", "run"]
     if outcome == "completed" or (outcome == "failed" and not retry_failed):
         return None
     if outcome in ("running", "interrupted") and (folder / "checkpoint.h5").exists():
@@ -319,14 +326,19 @@ def _command(sweep: Sweep, folder: pathlib.Path, retry_failed: bool) -> list[str
     return [*run, CASE_FILE, "--no-progress", *(["--overwrite"] if outcome != "pending" else [])]
 
 
-def run_sweep(sweep: Sweep, *, workers: int | None = None, scheduler: str | None = None,
-              retry_failed: bool = False, progress: bool = True) -> SweepResult:
-    """Run (or resume) the cases of a sweep; ``summary.csv`` grows as they finish.
+def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
+              scheduler: str | None = None, retry_failed: bool = False,
+              progress: bool = True) -> SweepResult:
+    """Run (or resume) the cases of one or several sweeps; their summaries grow as they finish.
+
+    Sweeps may share a directory: a case of the same folder and study in two of them runs once
+    (the paper's baseline is a case of several of its studies).
 
     Args:
-        sweep: from :func:`load_sweep`.
-        workers: cases at once here (default: the sweep's ``workers``; 0: cores // ranks).
-            Not used with a scheduler, whose workers take the cases as they come.
+        sweeps: from :func:`load_sweep`.
+        workers: cases at once here (default: the first sweep's ``workers``; 0: cores // the
+            most ranks of a case). Not used with a scheduler, whose workers take the cases as
+            they come.
         scheduler: address of a dask.distributed scheduler (``tcp://host:8786``) to run the
             cases on its workers.
         retry_failed: run failed cases again (from the start).
@@ -334,64 +346,109 @@ def run_sweep(sweep: Sweep, *, workers: int | None = None, scheduler: str | None
 
     Returns:
         how every case stands. A case that fails does not stop the others.
+
+    Raises:
+        ValueError: if two sweeps give one folder different studies or ranks, or a folder
+            holds another study than its case (nothing is run then).
     """
-    _prepare(sweep)
-    status = {case.name: _outcome(sweep.folder(case)) for case in sweep.cases}
+    sweeps = [sweeps] if isinstance(sweeps, Sweep) else list(sweeps)
+    jobs = _jobs(sweeps)
+    for job in jobs.values():
+        _prepare(job)
+    status = {key: _outcome(job.folder) for key, job in jobs.items()}
     todo, locks = [], {}
-    for case in sweep.cases:
-        folder = sweep.folder(case)
-        command = _command(sweep, folder, retry_failed)
+    for key, job in jobs.items():
+        command = _command(job, retry_failed)
         if command is None:
             continue
-        lock = _CaseLock(folder)
+        lock = _CaseLock(job.folder)
         if lock.fd is None:
-            logger.warning("case %s is being run by another process: left to it", case.name)
-            status[case.name] = "busy"
+            logger.warning("case %s is being run by another process: left to it", key)
+            status[key] = "busy"
             continue
-        locks[case.name] = lock
-        todo.append((case, command))
-    summary = _Summary(sweep)
-    summary.write(status)
-    count = workers if workers is not None else sweep.workers
-    count = count or max(1, (os.cpu_count() or 1) // sweep.ranks)
+        locks[key] = lock
+        todo.append((key, command))
+    summaries = [_Summary(sweep) for sweep in sweeps]
+    for summary in summaries:
+        summary.write(status)
+    count = workers if workers is not None else sweeps[0].workers
+    count = count or max(1, (os.cpu_count() or 1) // max(job.ranks for job in jobs.values()))
     done = sum(s in ("completed", "failed") for s in status.values())
-    bar = _Progress(len(sweep.cases), done, progress and bool(todo))
-    logger.info("sweep %s: %d cases, %d to run (%s)", sweep.name, len(sweep.cases), len(todo),
+    bar = _Progress(len(jobs), done, progress and bool(todo))
+    logger.info("sweep %s: %d cases, %d to run (%s)", " + ".join(s.name for s in sweeps),
+                len(jobs), len(todo),
                 f"scheduler {scheduler}" if scheduler else f"{min(count, len(todo))} at once")
     try:
         with _executor(scheduler, count) as submit:
             futures = {}
-            for case, command in todo:
-                status[case.name] = "queued"
-                futures[submit(command, str(sweep.folder(case).resolve()))] = case
+            for key, command in todo:
+                status[key] = "queued"
+                futures[submit(command, str(jobs[key].folder.resolve()))] = key
             for future in _as_completed(futures, scheduler):
-                case = futures[future]
-                code, seconds = future.result()
-                locks.pop(case.name).release()
-                folder = sweep.folder(case)
-                outcome = _outcome(folder)
-                status[case.name] = outcome if code == 0 or outcome != "completed" else "failed"
-                if status[case.name] in ("running", "pending"):  # it died without a word
-                    status[case.name] = "failed"
-                (folder / RECORD_FILE).write_text(json.dumps(
-                    {"exit_code": code, "seconds": seconds, "status": status[case.name]}) + "\n",
-                    encoding="utf-8")
-                summary.write(status)
-                bar.finished(case.name, status[case.name], seconds, status)
-                if status[case.name] == "failed":
-                    logger.warning("case %s failed (exit code %d): %s", case.name, code,
-                                   _last_line(folder / LOG_FILE))
+                key = futures[future]
+                code, started, ended = future.result()
+                seconds = ended - started
+                locks.pop(key).release()
+                status[key] = _finish(jobs[key].folder, code, started, ended)
+                for summary in summaries:
+                    summary.write(status)
+                bar.finished(key, status[key], seconds, status)
+                if status[key] == "failed":
+                    logger.warning("case %s failed (exit code %d): %s", key, code,
+                                   _last_line(jobs[key].folder / LOG_FILE))
     except KeyboardInterrupt:
-        for name, s in status.items():
+        for key, s in status.items():
             if s == "queued":
-                status[name] = _outcome(sweep.directory / name)
-        summary.write(status)
+                status[key] = _outcome(jobs[key].folder)
+        for summary in summaries:
+            summary.write(status)
         raise
     finally:
         bar.close()
         for lock in locks.values():
             lock.release()
-    return SweepResult(status, summary.path)
+    return SweepResult(status, [summary.path for summary in summaries])
+
+
+@dataclasses.dataclass(frozen=True)
+class _Job:
+    """A case to take on: its folder, its study and its ranks (shared by the sweeps)."""
+
+    folder: pathlib.Path
+    case: SweepCase
+    ranks: int
+    sweep: pathlib.Path
+
+
+def _key(folder: pathlib.Path) -> str:
+    """How a case is named in messages and results: its folder from here."""
+    return os.path.relpath(folder.resolve())
+
+
+def _jobs(sweeps: list[Sweep]) -> dict[str, _Job]:
+    """The cases of all sweeps by folder (:func:`_key`), once each."""
+    jobs: dict[str, _Job] = {}
+    for sweep in sweeps:
+        for case in sweep.cases:
+            job = _Job(sweep.folder(case), case, sweep.ranks, sweep.path)
+            key = _key(job.folder)
+            other = jobs.setdefault(key, job)
+            if (other.case.study_text, other.ranks) != (case.study_text, sweep.ranks):
+                raise ValueError(f"{job.sweep} and {other.sweep} give the folder {key} different "
+                                 f"studies or ranks: name one of the cases differently")
+    return jobs
+
+
+def _finish(folder: pathlib.Path, code: int, started: float, ended: float) -> str:
+    """The case's status after its process ended; recorded in ``case.json`` with the times."""
+    outcome = _outcome(folder)
+    status = outcome if code == 0 or outcome != "completed" else "failed"
+    if status in ("running", "pending"):  # it died without a word
+        status = "failed"
+    (folder / RECORD_FILE).write_text(json.dumps(
+        {"exit_code": code, "status": status, "started": started, "ended": ended,
+         "seconds": ended - started}) + "\n", encoding="utf-8")
+    return status
 
 
 class _executor:
@@ -433,26 +490,26 @@ def _as_completed(futures, scheduler):
 
 
 class _Summary:
-    """``summary.csv``: a row per finished case, rewritten (atomically) as each finishes."""
+    """A sweep's summary: a row per finished case, rewritten (atomically) as each finishes."""
 
     def __init__(self, sweep: Sweep):
         self.sweep = sweep
-        self.path = sweep.directory / SUMMARY_FILE
+        self.path = sweep.summary_path
 
     def write(self, status: dict) -> None:
         header = ["case", "status", "exit_code", "wall_time [s]", *self.sweep.keys,
                   *(f"{n} [{u}]" if u else n for n, u in OBSERVABLE_UNITS.items())]
         rows = []
         for case in self.sweep.cases:
-            if status[case.name] not in ("completed", "failed", "interrupted"):
-                continue
             folder = self.sweep.folder(case)
+            if status[_key(folder)] not in ("completed", "failed", "interrupted"):
+                continue
             record = _read_json(folder / RECORD_FILE)
             try:
                 observed = run_observables(folder)
             except (OSError, ValueError, KeyError):  # the run made no history
                 observed = {}
-            rows.append([case.name, status[case.name], record.get("exit_code", ""),
+            rows.append([case.name, status[_key(folder)], record.get("exit_code", ""),
                          _number(record.get("seconds", "")),
                          *(_format(case.changes.get(k, "")) for k in self.sweep.keys),
                          *(_number(observed.get(n, "")) for n in OBSERVABLE_UNITS)])

@@ -84,11 +84,9 @@ def _assert_same_history(a: pathlib.Path, b: pathlib.Path) -> None:
 
 
 def _interval(folder: pathlib.Path) -> tuple[float, float]:
-    import datetime
-
-    record = _provenance(folder)
-    return tuple(datetime.datetime.fromisoformat(record[k]).timestamp()
-                 for k in ("started", "ended"))
+    """When the sweep started and ended the case's process (its case.json)."""
+    record = json.loads((folder / "case.json").read_text(encoding="utf-8"))
+    return record["started"], record["ended"]
 
 
 def test_cases_run_at_once_and_equal_single_runs(tmp_path):
@@ -96,12 +94,12 @@ def test_cases_run_at_once_and_equal_single_runs(tmp_path):
     _grid_sweep(tmp_path)
     result = _sweep(tmp_path, "sweep.toml")
     assert result.returncode == 0, result.stderr
-    rows = _summary(tmp_path / "results" / "summary.csv")
+    rows = _summary(tmp_path / "results" / "sweep.summary.csv")
     assert [r["case"] for r in rows] == [f"shear_modulus={m:g}" for m in MODULI]
     assert all(r["status"] == "completed" and r["end_time [s]"] == "0.5" for r in rows)
     intervals = [_interval(tmp_path / "results" / r["case"]) for r in rows]
     starts, ends = zip(*intervals, strict=True)
-    assert max(starts) > 0 and sorted(starts)[1] < min(ends)  # two ran at the same time
+    assert sorted(starts)[1] < min(ends)  # two ran at the same time
     # a single run of the same study, outside the sweep
     case = tmp_path / "results" / rows[1]["case"]
     single = subprocess.run([sys.executable, "-m", "dolfinx_xfem", "run", str(case / "case.toml"),
@@ -143,7 +141,7 @@ def test_killed_sweep_resumes_and_skips_finished_cases(tmp_path):
     assert "1 to run" in result.stderr
     assert _provenance(first)["started"] == started and len(_provenance(first)["segments"]) == 1
     assert len(_provenance(second)["segments"]) == 2  # resumed from its checkpoint
-    assert [r["status"] for r in _summary(tmp_path / "results" / "summary.csv")] == [
+    assert [r["status"] for r in _summary(tmp_path / "results" / "sweep.summary.csv")] == [
         "completed", "completed"]
     # as an uninterrupted sweep
     _grid_sweep(tmp_path, directory="whole", moduli=[3.0])
@@ -162,7 +160,7 @@ def test_sweep_on_a_dask_cluster_gives_the_same_results(tmp_path):
         result = _sweep(tmp_path, "sweep.toml", "--scheduler", cluster.scheduler_address)
     assert result.returncode == 0, result.stderr
     assert "scheduler tcp://" in result.stderr
-    local, remote = (_summary(tmp_path / d / "summary.csv") for d in ("results", "on_dask"))
+    local, remote = (_summary(tmp_path / d / "sweep.summary.csv") for d in ("results", "on_dask"))
     assert [r["case"] for r in remote] == [r["case"] for r in local]
     for a, b in zip(local, remote, strict=True):
         _assert_same_history(tmp_path / "results" / a["case"], tmp_path / "on_dask" / b["case"])
@@ -188,9 +186,9 @@ name = "fine"
 """)
     result = _sweep(tmp_path, "sweep.toml")
     assert result.returncode == 1
-    assert "1 of 2 cases failed: fails" in result.stderr
+    assert "1 of 2 cases failed: results/fails" in result.stderr
     assert "time step fell below min_step" in result.stderr  # the case's own reason
-    rows = {r["case"]: r for r in _summary(tmp_path / "results" / "summary.csv")}
+    rows = {r["case"]: r for r in _summary(tmp_path / "results" / "sweep.summary.csv")}
     assert rows["fails"]["status"] == "failed" and rows["fails"]["exit_code"] == "1"
     assert rows["fine"]["status"] == "completed"
     assert "time step fell below min_step" in (tmp_path / "results" / "fails" / "case.log"
@@ -263,3 +261,55 @@ ranks = 2
     assert result.returncode == 0, result.stderr
     record = _provenance(tmp_path / "results" / "base")
     assert record["outcome"] == "completed" and record["segments"][0]["ranks"] == 2
+
+
+def test_sweeps_sharing_a_folder_run_a_common_case_once(tmp_path):
+    _write_base(tmp_path)
+    _write_sweep(tmp_path, """
+[sweep]
+name = "first"
+base = "base.toml"
+directory = "results"
+
+[[cases]]
+name = "baseline"
+
+[[cases]]
+name = "soft shell"
+"materials.shell.shear_modulus" = 2.0
+""", "first.toml")
+    _write_sweep(tmp_path, """
+[sweep]
+name = "second"
+base = "base.toml"
+directory = "results"
+
+[[cases]]
+name = "baseline"
+
+[[cases]]
+name = "weak middle"
+"materials.middle.ultimate_strength" = 0.3
+""", "second.toml")
+    result = _sweep(tmp_path, "first.toml", "second.toml")
+    assert result.returncode == 0, result.stderr
+    assert "3 cases, 3 to run" in result.stderr
+    first, second = (_summary(tmp_path / "results" / f"{n}.summary.csv")
+                     for n in ("first", "second"))
+    assert [r["case"] for r in first] == ["baseline", "soft_shell"]
+    assert [r["case"] for r in second] == ["baseline", "weak_middle"]
+    assert first[0]["fluid_uptake [mm²]"] == second[0]["fluid_uptake [mm²]"]
+    assert len(_provenance(tmp_path / "results" / "baseline")["segments"]) == 1
+    # the same name for another study is refused, before anything runs
+    _write_sweep(tmp_path, """
+[sweep]
+name = "third"
+base = "base.toml"
+directory = "results"
+
+[[cases]]
+name = "baseline"
+"time.end_time" = 0.4
+""", "third.toml")
+    refused = _sweep(tmp_path, "first.toml", "third.toml")
+    assert refused.returncode == 2 and "different studies" in refused.stderr
