@@ -1,7 +1,8 @@
 """Command line: ``dolfinx-xfem run study.toml`` runs a bead study; ``sweep`` runs many.
 
 ``dolfinx-xfem template FILE`` writes the paper's study; ``dolfinx-xfem sweep FILE`` runs the
-cases of a sweep file (:mod:`dolfinx_xfem.sweep`).
+cases of a sweep file (:mod:`dolfinx_xfem.sweep`); ``dolfinx-xfem report FILE...`` writes the
+reproduction report of the paper's studies (:mod:`dolfinx_xfem.reproduction`).
 
 A user's mistake is one message, never a traceback: the study file (missing, a folder,
 unreadable, not UTF-8, not TOML, a missing, unknown or invalid key), the run folder (a file, not
@@ -113,6 +114,15 @@ def _parser() -> argparse.ArgumentParser:
                        help="run the cases that failed before again, from the start")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.add_argument("--quiet", action="store_true", help="log warnings only")
+    report = sub.add_parser(
+        "report", help="the reproduction report of the paper's studies, from their results",
+        description="Read the results of the paper's studies (studies/paper/*.toml, run with "
+                    "`dolfinx-xfem sweep`) and write figures like the paper's and report.md: "
+                    "every statement of the paper, our number and whether it agrees.")
+    report.add_argument("files", type=pathlib.Path, nargs="+", metavar="FILE",
+                        help="the studies' sweep files (studies/paper/fig*.toml)")
+    report.add_argument("--output", type=pathlib.Path, metavar="DIR",
+                        help="folder for the report (default: the sweeps' directory)")
     template = sub.add_parser("template", help="write the paper's study as a TOML file")
     template.add_argument("path", type=pathlib.Path, help="file to write")
     template.add_argument("--overwrite", action="store_true", help="replace an existing file")
@@ -231,8 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     agreement = _Agreement(comm)
     code, message = EXIT_OK, None
     try:
-        {"run": _run, "sweep": _sweep, "template": _template}[args.command](args, comm,
-                                                                           agreement)
+        commands = {"run": _run, "sweep": _sweep, "report": _report_command,
+                    "template": _template}
+        commands[args.command](args, comm, agreement)
     except (Exception, KeyboardInterrupt) as err:
         code, message = _classify(err)
     code, message = agreement.finish(code, message)
@@ -281,6 +292,14 @@ def _sweep(args, comm, agreement: _Agreement) -> None:
     if busy:
         raise _Stop(EXIT_FAILED, f"dolfinx-xfem: {len(busy)} cases are run by another "
                                  f"process: {', '.join(busy)} (run the sweep again when it ends)")
+
+
+def _report_command(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem.reproduction import write_report
+
+    if comm.size > 1:
+        raise ValueError("write the report as one process")
+    print(f"wrote {write_report(args.files, args.output)}")
 
 
 def _run(args, comm, agreement: _Agreement) -> None:

@@ -375,7 +375,8 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
     count = count or max(1, (os.cpu_count() or 1) // max(job.ranks for job in jobs.values()))
     done = sum(s in ("completed", "failed") for s in status.values())
     bar = _Progress(len(jobs), done, progress and bool(todo))
-    logger.info("sweep %s: %d cases, %d to run (%s)", " + ".join(s.name for s in sweeps),
+    logger.info("%s: %d cases, %d to run (%s)",
+                f"sweep {sweeps[0].name}" if len(sweeps) == 1 else f"{len(sweeps)} sweeps",
                 len(jobs), len(todo),
                 f"scheduler {scheduler}" if scheduler else f"{min(count, len(todo))} at once")
     try:
