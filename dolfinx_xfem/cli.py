@@ -2,7 +2,8 @@
 
 ``dolfinx-xfem template FILE`` writes the paper's study; ``dolfinx-xfem sweep FILE`` runs the
 cases of a sweep file (:mod:`dolfinx_xfem.sweep`); ``dolfinx-xfem report FILE...`` writes the
-reproduction report of the paper's studies (:mod:`dolfinx_xfem.reproduction`).
+reproduction report of the paper's studies (:mod:`dolfinx_xfem.reproduction`), ``dolfinx-xfem
+map SWELLING FRACTURE`` the design map (:mod:`dolfinx_xfem.design_map`).
 
 A user's mistake is one message, never a traceback: the study file (missing, a folder,
 unreadable, not UTF-8, not TOML, a missing, unknown or invalid key), the run folder (a file, not
@@ -123,6 +124,19 @@ def _parser() -> argparse.ArgumentParser:
                         help="the studies' sweep files (studies/paper/fig*.toml)")
     report.add_argument("--output", type=pathlib.Path, metavar="DIR",
                         help="folder for the report (default: the sweeps' directory)")
+    design = sub.add_parser(
+        "map", help="the design map: swelling capacity against fracture, from its two sweeps",
+        description="Read the design map's sweeps (studies/design_map/swelling.toml and "
+                    "fracture.toml, run with `dolfinx-xfem sweep`) and write design_map.csv, "
+                    "design_map.png and capacity_vs_fracture.png.")
+    design.add_argument("swelling", type=pathlib.Path, help="the intact beads' sweep file")
+    design.add_argument("fracture", type=pathlib.Path, help="the cracked beads' sweep file")
+    design.add_argument("--output", type=pathlib.Path, metavar="DIR",
+                        help="folder for the map (default: the fracture sweep's directory's "
+                             "parent)")
+    design.add_argument("--min-radius-gain", type=float, default=0.04, metavar="MM",
+                        help="outline the designs whose intact bead gains at least this much "
+                             "in radius [mm] and that do not crack (default 0.04)")
     template = sub.add_parser("template", help="write the paper's study as a TOML file")
     template.add_argument("path", type=pathlib.Path, help="file to write")
     template.add_argument("--overwrite", action="store_true", help="replace an existing file")
@@ -242,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     code, message = EXIT_OK, None
     try:
         commands = {"run": _run, "sweep": _sweep, "report": _report_command,
-                    "template": _template}
+                    "map": _map_command, "template": _template}
         commands[args.command](args, comm, agreement)
     except (Exception, KeyboardInterrupt) as err:
         code, message = _classify(err)
@@ -300,6 +314,17 @@ def _report_command(args, comm, agreement: _Agreement) -> None:
     if comm.size > 1:
         raise ValueError("write the report as one process")
     print(f"wrote {write_report(args.files, args.output)}")
+
+
+def _map_command(args, comm, agreement: _Agreement) -> None:
+    from dolfinx_xfem.design_map import write_design_map
+    from dolfinx_xfem.sweep import load_sweep
+
+    if comm.size > 1:
+        raise ValueError("draw the map as one process")
+    output = args.output or load_sweep(args.fracture).directory.parent
+    files = write_design_map(args.swelling, args.fracture, output, args.min_radius_gain)
+    print("wrote:\n  " + "\n  ".join(map(str, files)))
 
 
 def _run(args, comm, agreement: _Agreement) -> None:

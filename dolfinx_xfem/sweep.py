@@ -227,7 +227,10 @@ def _case_study(path: pathlib.Path, base: dict, changes: dict, name: str) -> str
 
 
 def _case_name(given, changes: dict, keys: list[str]) -> str:
-    """The case's folder name: the given one, or its changes (``shear_modulus=2``)."""
+    """The case's folder name: the given one, or its changes (``shear_modulus=2``).
+
+    A key keeps as many of its tables as tell it from the others (``shell.shear_modulus=2``).
+    """
     if given is not None:
         if not isinstance(given, str) or not given.strip():
             raise ValueError(f"a case's name must be a non-empty string, got {given!r}")
@@ -235,10 +238,18 @@ def _case_name(given, changes: dict, keys: list[str]) -> str:
     elif not changes:
         text = "base"
     else:
-        last = [k.split(".")[-1] for k in keys]
-        short = {k: s if last.count(s) == 1 else k for k, s in zip(keys, last, strict=True)}
-        text = ",".join(f"{short[k]}={_format(v)}" for k, v in changes.items())
+        text = ",".join(f"{_short_key(k, keys)}={_format(v)}" for k, v in changes.items())
     return re.sub(r"[^A-Za-z0-9._,=+@-]", "_", text.strip())
+
+
+def _short_key(key: str, keys: list[str]) -> str:
+    """The fewest last components of ``key`` that no other key ends with."""
+    parts = key.split(".")
+    for n in range(1, len(parts)):
+        suffix = ".".join(parts[-n:])
+        if not any(k != key and (k == suffix or k.endswith("." + suffix)) for k in keys):
+            return suffix
+    return key
 
 
 def _format(value) -> str:

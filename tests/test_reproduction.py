@@ -9,16 +9,14 @@ import dolfinx_xfem  # noqa: F401
 from dolfinx_xfem.bead import BeadCrack, BeadCracks, BeadStudy, bead_study_to_toml
 from dolfinx_xfem.reproduction import crack_paths, findings, read_study, write_report
 
-import csv
 import dataclasses
-import json
-import math
 import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from fake_runs import fake_run
 
 BASE = BeadStudy(cracks=BeadCracks(initial=[BeadCrack()]))
 
@@ -26,43 +24,6 @@ BASE = BeadStudy(cracks=BeadCracks(initial=[BeadCrack()]))
 @pytest.fixture(autouse=True)
 def _in_tmp_path(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # a sweep's directory is relative to where it runs
-
-
-def _write(path, header, rows):
-    with open(path, "w", newline="") as f:
-        csv.writer(f).writerows([header, *rows])
-
-
-def _fake_run(folder, study, *, onset=None, growth=0.0, sites=(), end_time=6.0,
-              outcome="completed", middle=0.2, area=0.05):
-    """A run folder: the initial crack grows by ``growth`` at ``onset``, cracks nucleate at
-    ``sites`` ((angle, time) pairs)."""
-    folder.mkdir(parents=True)
-    (folder / "case.toml").write_text(bead_study_to_toml(study))
-    (folder / "study.toml").write_text(bead_study_to_toml(study))
-    (folder / "provenance.json").write_text(json.dumps({"outcome": outcome}))
-    times = np.linspace(0, end_time, 13)
-    _write(folder / "history.csv",
-           ["time [s]", "swelling_area [mm²]", "fluid_uptake [mm²]",
-            "middle_hoop_effective_stress [MPa]", "shell_hoop_effective_stress [MPa]"],
-           [[t, area * t, area * t, middle * t / 3, 0.5] for t in times])
-    rows, events = [[0.0, "crack 0", 0.05]], []
-    angle = math.radians(45.0)
-    tip = 0.45
-    if onset is not None:
-        events.append([onset, "crack 0", "propagate", tip * math.cos(angle), tip * math.sin(angle),
-                       (tip - growth) * math.cos(angle), (tip - growth) * math.sin(angle), 45.0,
-                       0.41, 0.4])
-        rows.append([onset, "crack 0", 0.05 + growth])
-    for k, (degrees, time) in enumerate(sites, start=1):
-        a = math.radians(degrees)
-        events.append([time, f"crack {k}", "nucleate", 0.5 * math.cos(a), 0.5 * math.sin(a),
-                       0.49 * math.cos(a), 0.49 * math.sin(a), degrees, 0.53, 0.52])
-        rows.append([time, f"crack {k}", 0.01])
-    _write(folder / "crack_lengths.csv", ["time [s]", "crack", "length [mm]"], rows)
-    _write(folder / "events.csv", ["time [s]", "crack", "kind", "x [mm]", "y [mm]", "new_x [mm]",
-                                   "new_y [mm]", "angle [degrees]", "traction [MPa]",
-                                   "strength [MPa]"], events)
 
 
 def _shell(study, modulus):
@@ -89,7 +50,7 @@ def _shell_modulus_study(tmp_path, growths):
     onsets = {2.0: None, 3.0: 5.0, 3.5: 4.6, 4.0: 4.3, 4.5: 4.0}
     for modulus in onsets:
         name = "baseline" if modulus == 4.0 else f"v={modulus}"
-        _fake_run(tmp_path / "results" / name, _shell(BASE, modulus), onset=onsets[modulus],
+        fake_run(tmp_path / "results" / name, _shell(BASE, modulus), onset=onsets[modulus],
                   growth=growths[modulus], middle=0.3 - 0.01 * modulus,
                   area=0.06 - 0.002 * modulus)
     return path
@@ -121,7 +82,7 @@ def test_counts_agree_within_one_and_zeros_exactly(tmp_path):
 
     def run(name, modulus, sites):
         shutil.rmtree(results / name, ignore_errors=True)
-        _fake_run(results / name, _shell(BASE, modulus), sites=sites)
+        fake_run(results / name, _shell(BASE, modulus), sites=sites)
 
     run("v=4.5", 4.5, symmetric)  # 8 of 9
     run("baseline", 4.0, symmetric[:4])  # 4 of 5
@@ -145,7 +106,7 @@ def test_a_run_that_stopped_early_is_not_judged_on_a_missing_count(tmp_path):
     for value, name in strengths.items():
         shell = dataclasses.replace(BASE.materials["shell"], ultimate_strength=value)
         study = dataclasses.replace(BASE, materials={**BASE.materials, "shell": shell})
-        _fake_run(tmp_path / "results" / name, study, sites=[(10.0, 4.5)] * (value == 0.48),
+        fake_run(tmp_path / "results" / name, study, sites=[(10.0, 4.5)] * (value == 0.48),
                   outcome="failed" if value == 0.48 else "completed", end_time=4.6)
     found = findings({"fig5_shell_strength": read_study(path)})
     assert found[0].agrees is None and "run to 4.6 s" in found[0].ours  # 1 of 7 so far
@@ -155,7 +116,7 @@ def test_a_run_that_stopped_early_is_not_judged_on_a_missing_count(tmp_path):
 
 def test_crack_paths_follow_the_events(tmp_path):
     folder = tmp_path / "run"
-    _fake_run(folder, BASE, onset=4.0, growth=0.02, sites=[(-90.0, 4.5)])
+    fake_run(folder, BASE, onset=4.0, growth=0.02, sites=[(-90.0, 4.5)])
     path = _sweep_file(tmp_path, "fig8_cascade", "x", [], None)
     (tmp_path / "results").mkdir()
     (tmp_path / "results" / "baseline").symlink_to(folder)
