@@ -124,6 +124,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="the studies' sweep files (studies/paper/fig*.toml)")
     report.add_argument("--output", type=pathlib.Path, metavar="DIR",
                         help="folder for the report (default: the sweeps' directory)")
+    report.add_argument("--sensitivity", type=pathlib.Path, nargs="+", default=[],
+                        metavar="FILE", help="sensitivity sweeps (studies/sensitivity/*.toml): "
+                        "say which statements hold under every modelling choice")
     design = sub.add_parser(
         "map", help="the design map: swelling capacity against fracture, from its two sweeps",
         description="Read the design map's sweeps (studies/design_map/swelling.toml and "
@@ -313,7 +316,7 @@ def _report_command(args, comm, agreement: _Agreement) -> None:
 
     if comm.size > 1:
         raise ValueError("write the report as one process")
-    print(f"wrote {write_report(args.files, args.output)}")
+    print(f"wrote {write_report(args.files, args.output, args.sensitivity)}")
 
 
 def _map_command(args, comm, agreement: _Agreement) -> None:

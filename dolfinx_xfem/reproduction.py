@@ -22,7 +22,7 @@ import tomllib
 import numpy as np
 
 __all__ = ["PAPER_STUDIES", "Finding", "StudyCase", "crack_paths", "findings", "read_study",
-           "write_report"]
+           "read_variants", "write_report"]
 
 PAPER_STUDIES = {
     "fig2_4_shell_modulus": ("Figs. 2 and 4", "materials.shell.shear_modulus", "G_shell [MPa]"),
@@ -94,21 +94,51 @@ def _lookup(table: dict, key: str):
     return table
 
 
+def _study_case(folder: pathlib.Path, case, key: str | None, name: str) -> StudyCase:
+    study = tomllib.loads(case.study_text)
+    try:
+        observed = run_observables(folder)
+    except ValueError:
+        observed = None
+    return StudyCase(name, folder, _lookup(study, key) if key else None, study, observed)
+
+
+def _ordered(cases: list[StudyCase]) -> list[StudyCase]:
+    return sorted(cases, key=lambda c: (c.value is None, c.value))
+
+
 def read_study(sweep_path: str | pathlib.Path) -> list[StudyCase]:
     """The cases of a sweep file and their results (a case not run yet has none)."""
     sweep = load_sweep(sweep_path)
     key = PAPER_STUDIES.get(pathlib.Path(sweep_path).stem, (None, None))[1]
-    cases = []
+    return _ordered([_study_case(sweep.folder(c), c, key, c.name) for c in sweep.cases])
+
+
+def read_variants(paper_sweeps: list[str | pathlib.Path], sensitivity_sweep: str | pathlib.Path
+                  ) -> dict[str, dict[str, list[StudyCase]]]:
+    """The paper's studies under each point of a sensitivity sweep's grid.
+
+    The sensitivity sweep's ``[[cases]]`` are the paper's cases by name (``baseline``,
+    ``G_shell=3`` …); its grid changes one modelling choice. Returns, for each point
+    (``averaging_length=0.02``), the studies as :func:`read_study` gives them (sweep stem →
+    cases).
+    """
+    sweep = load_sweep(sensitivity_sweep)
+    by_point: dict[str, dict[str, object]] = {}
     for case in sweep.cases:
-        folder = sweep.folder(case)
-        study = tomllib.loads(case.study_text)
-        try:
-            observed = run_observables(folder)
-        except ValueError:
-            observed = None
-        cases.append(StudyCase(case.name, folder, _lookup(study, key) if key else None, study,
-                               observed))
-    return sorted(cases, key=lambda c: (c.value is None, c.value))
+        label = ", ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else
+                          f"{k.split('.')[-1]}={v}" for k, v in case.point.items())
+        by_point.setdefault(label, {})[case.entry] = case
+    variants = {}
+    for label, cases in by_point.items():
+        studies = {}
+        for path in map(pathlib.Path, paper_sweeps):
+            key = PAPER_STUDIES[path.stem][1]
+            studies[path.stem] = _ordered([
+                _study_case(sweep.folder(cases[c.name]), cases[c.name], key, c.name)
+                for c in load_sweep(path).cases if c.name in cases])
+        variants[label] = studies
+    return variants
 
 
 def crack_paths(case: StudyCase, until: float = math.inf) -> dict[str, np.ndarray]:
@@ -478,14 +508,16 @@ def plot_cascade(case: StudyCase, filename: pathlib.Path, spacing: float = 0.1) 
     return times
 
 
-def write_report(sweep_paths: list[str | pathlib.Path], output: str | pathlib.Path | None = None
-                 ) -> pathlib.Path:
+def write_report(sweep_paths: list[str | pathlib.Path], output: str | pathlib.Path | None = None,
+                 sensitivity: list[str | pathlib.Path] = ()) -> pathlib.Path:
     """Figures and ``report.md`` of the paper's studies, from their sweeps' results.
 
     Args:
         sweep_paths: the studies' sweep files (their stems name the figures,
             :data:`PAPER_STUDIES`); other sweep files are refused.
         output: the folder to write into (default: the first sweep's directory).
+        sensitivity: sensitivity sweeps (:func:`read_variants`): the report then says, for
+            each statement, whether it holds under every choice.
 
     Returns:
         the report's path.
@@ -522,7 +554,10 @@ def write_report(sweep_paths: list[str | pathlib.Path], output: str | pathlib.Pa
             times = plot_cascade(cases[0], output / "fig8_cascade.png")
             pictures.append((f"Fig. 8: the cascade at {', '.join(f'{t:.3g}' for t in times)} s",
                              "fig8_cascade.png"))
-    text = _report_text(studies, findings(studies), pictures)
+    found = findings(studies)
+    variants = {label: findings(v) for path in sensitivity
+                for label, v in read_variants(sweep_paths, path).items()}
+    text = _report_text(studies, found, pictures) + _sensitivity_text(found, variants)
     path = output / "report.md"
     path.write_text(text, encoding="utf-8")
     return path
@@ -553,4 +588,26 @@ def _report_text(studies, found: list[Finding], pictures) -> str:
                          f"{o.get('nucleations', '—')} | {o.get('nucleation_sites', '') or '—'} |")
     lines += ["", "## Figures", ""]
     lines += [f"### {title}\n\n![{title}]({name})\n" for title, name in pictures]
+    return "\n".join(lines) + "\n"
+
+
+def _sensitivity_text(found: list[Finding], variants: dict[str, list[Finding]]) -> str:
+    """A table: each statement's verdict under the studies' choices and under each variant."""
+    if not variants:
+        return ""
+    mark = {True: "✓", False: "✗", None: "–"}
+    labels = list(variants)
+    lines = ["", "## Sensitivity to the modelling choices", "",
+             "Each statement's verdict under the studies' choices and under each other choice "
+             "(✓ agrees, ✗ disagrees, – not judged); it holds when it agrees under all.", "",
+             "| figure | the paper | studies | " + " | ".join(labels) + " | holds under all |",
+             "|---|---|---|" + "---|" * len(labels) + "---|"]
+    for f in found:
+        others = [next((g.agrees for g in variants[label] if g.statement == f.statement
+                        and g.figure == f.figure), None) for label in labels]
+        verdicts = [f.agrees, *others]
+        holds = "yes" if all(v is True for v in verdicts) else (
+            "no" if any(v is False for v in verdicts) else "not judged")
+        lines.append(f"| {f.figure} | {f.statement} | " + " | ".join(mark[v] for v in verdicts)
+                     + f" | {holds} |")
     return "\n".join(lines) + "\n"

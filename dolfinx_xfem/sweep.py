@@ -14,7 +14,8 @@ A sweep file is TOML::
     "materials.shell.shear_modulus" = [2.0, 3.0, 3.5, 4.5]
 
     [[cases]]                              # cases, each a set of changes (optional)
-    name = "weak shell"                    # its folder's name (optional)
+    name = "weak shell"                    # its folder's name (optional; with a grid,
+                                           # followed by the grid's values)
     "materials.shell.ultimate_strength" = 0.48
 
 The cases are every ``[[cases]]`` entry combined with every point of the grid (no
@@ -87,6 +88,10 @@ class SweepCase:
     """Dotted study key → value."""
     study_text: str
     """The case's whole study (TOML), with ``output.directory = "."``: its own folder."""
+    entry: str | None = None
+    """The name of its ``[[cases]]`` entry, if it has one."""
+    point: dict = dataclasses.field(default_factory=dict)
+    """Its point of the grid: dotted study key → value."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,11 +167,12 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
         raise ValueError(f"{path}: cases must be an array of tables ([[cases]])")
     keys = list(dict.fromkeys([k for e in entries for k in e if k != "name"] + list(grid)))
     cases = []
-    for entry, point in itertools.product(entries, itertools.product(*grid.values())):
-        changes = {k: v for k, v in entry.items() if k != "name"}
-        changes.update(zip(grid, point, strict=True))
-        name = _case_name(entry.get("name"), changes, keys)
-        cases.append(SweepCase(name, changes, _case_study(path, base, changes, name)))
+    for entry, values in itertools.product(entries, itertools.product(*grid.values())):
+        point = dict(zip(grid, values, strict=True))
+        changes = {k: v for k, v in entry.items() if k != "name"} | point
+        name = _case_name(entry.get("name"), changes, point, keys)
+        cases.append(SweepCase(name, changes, _case_study(path, base, changes, name),
+                               entry.get("name"), point))
     names = [c.name for c in cases]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
@@ -226,19 +232,23 @@ def _case_study(path: pathlib.Path, base: dict, changes: dict, name: str) -> str
     return bead_study_to_toml(study)
 
 
-def _case_name(given, changes: dict, keys: list[str]) -> str:
-    """The case's folder name: the given one, or its changes (``shear_modulus=2``).
+def _case_name(given, changes: dict, point: dict, keys: list[str]) -> str:
+    """The case's folder name: its changes, or its entry's name and its point of the grid.
 
-    A key keeps as many of its tables as tell it from the others (``shell.shear_modulus=2``).
+    ``shear_modulus=2``, ``baseline,averaging_length=0.02``. A key keeps as many of its
+    tables as tell it from the others (``shell.shear_modulus=2``).
     """
+    def pairs(table: dict) -> list[str]:
+        return [f"{_short_key(k, keys)}={_format(v)}" for k, v in table.items()]
+
     if given is not None:
         if not isinstance(given, str) or not given.strip():
             raise ValueError(f"a case's name must be a non-empty string, got {given!r}")
-        text = given
+        text = ",".join([given.strip(), *pairs(point)])
     elif not changes:
         text = "base"
     else:
-        text = ",".join(f"{_short_key(k, keys)}={_format(v)}" for k, v in changes.items())
+        text = ",".join(pairs(changes))
     return re.sub(r"[^A-Za-z0-9._,=+@-]", "_", text.strip())
 
 

@@ -149,3 +149,39 @@ def test_the_report_refuses_other_sweeps(tmp_path):
     path = _sweep_file(tmp_path, "my_sweep", "x", [], None)
     with pytest.raises(ValueError, match="not one of the paper's studies"):
         write_report([path])
+
+
+def test_the_sensitivity_table_says_which_statements_hold_under_every_choice(tmp_path):
+    paper = _sweep_file(tmp_path, "fig6_shell_modulus", "materials.shell.shear_modulus",
+                        [4.5, 4.0, 3.0], 4.0)
+    (tmp_path / "sensitivity.toml").write_text("""
+[sweep]
+name = "ramp"
+base = "base.toml"
+directory = "sensitivity"
+[grid]
+"loading.ramp_time" = [0.5, 2.0]
+[[cases]]
+name = "v=4.5"
+"materials.shell.shear_modulus" = 4.5
+[[cases]]
+name = "baseline"
+[[cases]]
+name = "v=3.0"
+"materials.shell.shear_modulus" = 3.0
+""")
+    nine, five = ([(45 + d, 4.5) for d in (10, -10, 40, -40, 70, -70, 100, -100, 130)][:n]
+                  for n in (9, 5))
+    counts = {"results": (nine, five, []), "sensitivity/{},ramp_time=0.5": (nine, five, []),
+              "sensitivity/{},ramp_time=2": (nine, five[:3], [])}  # 3 of 5: disagrees
+    for pattern, sites in counts.items():
+        for (name, modulus), at in zip((("v=4.5", 4.5), ("baseline", 4.0), ("v=3.0", 3.0)),
+                                       sites, strict=True):
+            folder = (tmp_path / pattern.format(name)) if "{}" in pattern else (
+                tmp_path / pattern / name)
+            fake_run(folder, _shell(BASE, modulus), sites=at)
+    report = write_report([paper], sensitivity=[tmp_path / "sensitivity.toml"]).read_text()
+    table = report.split("## Sensitivity")[1]
+    assert "| ramp_time=0.5 | ramp_time=2 | holds under all |" in table
+    assert "| Fig. 6 | G_shell = 4.5: 9 nucleations | ✓ | ✓ | ✓ | yes |" in table
+    assert "| Fig. 6 | G_shell = 4: 5 nucleations | ✓ | ✓ | ✗ | no |" in table
