@@ -271,12 +271,16 @@ def _format(value) -> str:
 
 
 # -- running -----------------------------------------------------------------------------------
-def run_case_process(command: list[str], folder: str) -> tuple[int, float, float]:
+def run_case_process(command: list[str], folder: str) -> dict:
     """Run one case's command in its folder, its output appended to ``case.log``.
 
     This is what a thread here, or a dask worker, runs; the case's BLAS and OpenMP get one
-    thread unless the environment says otherwise (a case per core). Returns the exit code and
-    when the process started and ended (seconds since the epoch).
+    thread unless the environment says otherwise (a case per core).
+
+    Returns:
+        ``exit_code``; ``started`` and ``ended`` (seconds since the epoch); ``peak_memory``:
+        the largest resident set of the process or of one of its children [MB] (a rank, under
+        mpiexec).
     """
     start = time.time()
     folder = pathlib.Path(folder)
@@ -286,9 +290,12 @@ def run_case_process(command: list[str], folder: str) -> tuple[int, float, float
     with open(folder / LOG_FILE, "a", encoding="utf-8") as log:
         log.write(f"\n$ {' '.join(command)}\n")
         log.flush()
-        code = subprocess.run(command, cwd=folder, stdout=log, stderr=subprocess.STDOUT,
-                              stdin=subprocess.DEVNULL, env=env, check=False).returncode
-    return code, start, time.time()
+        process = subprocess.Popen(command, cwd=folder, stdout=log, stderr=subprocess.STDOUT,
+                                   stdin=subprocess.DEVNULL, env=env)
+        _, status, usage = os.wait4(process.pid, 0)
+        process.returncode = os.waitstatus_to_exitcode(status)
+    return {"exit_code": process.returncode, "started": start, "ended": time.time(),
+            "peak_memory": usage.ru_maxrss / 1024}
 
 
 def _launcher(ranks: int) -> list[str]:
@@ -408,10 +415,10 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
                 futures[submit(command, str(jobs[key].folder.resolve()))] = key
             for future in _as_completed(futures, scheduler):
                 key = futures[future]
-                code, started, ended = future.result()
-                seconds = ended - started
+                record = future.result()
+                code, seconds = record["exit_code"], record["ended"] - record["started"]
                 locks.pop(key).release()
-                status[key] = _finish(jobs[key].folder, code, started, ended)
+                status[key] = _finish(jobs[key].folder, record)
                 for summary in summaries:
                     summary.write(status)
                 bar.finished(key, status[key], seconds, status)
@@ -461,15 +468,14 @@ def _jobs(sweeps: list[Sweep]) -> dict[str, _Job]:
     return jobs
 
 
-def _finish(folder: pathlib.Path, code: int, started: float, ended: float) -> str:
+def _finish(folder: pathlib.Path, record: dict) -> str:
     """The case's status after its process ended; recorded in ``case.json`` with the times."""
     outcome = _outcome(folder)
-    status = outcome if code == 0 or outcome != "completed" else "failed"
+    status = outcome if record["exit_code"] == 0 or outcome != "completed" else "failed"
     if status in ("running", "pending"):  # it died without a word
         status = "failed"
-    (folder / RECORD_FILE).write_text(json.dumps(
-        {"exit_code": code, "status": status, "started": started, "ended": ended,
-         "seconds": ended - started}) + "\n", encoding="utf-8")
+    record = {**record, "status": status, "seconds": record["ended"] - record["started"]}
+    (folder / RECORD_FILE).write_text(json.dumps(record) + "\n", encoding="utf-8")
     return status
 
 
@@ -519,7 +525,8 @@ class _Summary:
         self.path = sweep.summary_path
 
     def write(self, status: dict) -> None:
-        header = ["case", "status", "exit_code", "wall_time [s]", *self.sweep.keys,
+        header = ["case", "status", "exit_code", "wall_time [s]", "peak_memory [MB]",
+                  *self.sweep.keys,
                   *(f"{n} [{u}]" if u else n for n, u in OBSERVABLE_UNITS.items())]
         rows = []
         for case in self.sweep.cases:
@@ -533,6 +540,7 @@ class _Summary:
                 observed = {}
             rows.append([case.name, status[_key(folder)], record.get("exit_code", ""),
                          _number(record.get("seconds", "")),
+                         _number(record.get("peak_memory", "")),
                          *(_format(case.changes.get(k, "")) for k in self.sweep.keys),
                          *(_number(observed.get(n, "")) for n in OBSERVABLE_UNITS)])
         text = io.StringIO()
