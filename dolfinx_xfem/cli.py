@@ -68,6 +68,11 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_feedback_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="log warnings only")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="dolfinx-xfem",
@@ -95,13 +100,13 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--max-cells", type=_positive_int, metavar="N",
                      help="refuse meshes estimated to have more than N cells (default: "
                           "dolfinx_xfem.meshes.MAX_BEAD_CELLS)")
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.add_argument("--quiet", action="store_true", help="log warnings only")
+    _add_feedback_flags(run)
     sweep = sub.add_parser(
         "sweep", help="run (or resume) a sweep of bead studies from a TOML sweep file",
         description="Run every case of a sweep file, each as its own process, several at once "
                     "(or on a dask.distributed cluster); a case's results go to its own folder "
-                    "and summary.csv gets a row as each finishes. Run it again to resume: "
+                    "and FILE's summary (<stem>.summary.csv in the sweep's directory) gets a row "
+                    "as each finishes. Run it again to resume: "
                     "finished cases are skipped, interrupted ones resume from their checkpoint. "
                     "See dolfinx_xfem.sweep for the file's format.")
     sweep.add_argument("files", type=pathlib.Path, nargs="+", metavar="FILE",
@@ -113,8 +118,7 @@ def _parser() -> argparse.ArgumentParser:
                             "(tcp://host:8786); they must see the sweep's folder")
     sweep.add_argument("--retry-failed", action="store_true",
                        help="run the cases that failed before again, from the start")
-    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sweep.add_argument("--quiet", action="store_true", help="log warnings only")
+    _add_feedback_flags(sweep)
     report = sub.add_parser(
         "report", help="the reproduction report of the paper's studies, from their results",
         description="Read the results of the paper's studies (studies/paper/*.toml, run with "
