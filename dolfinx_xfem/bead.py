@@ -304,6 +304,11 @@ def create_bead_problem(study: BeadStudy, comm=MPI.COMM_WORLD,
         # keeps Newton from overshooting in the crack channel's rows (measured on the baseline:
         # with full steps the initial crack's run through the middle layer fails earlier).
         options["petsc_options"] = {"snes_linesearch_type": "bt", **(petsc_options or {})}
+        # Where bt stagnates after a fresh segment (measured at 4.26 s on the coarse baseline:
+        # every retry down to dt = 1e-6 s failed), the secant search converges from the same
+        # guess: a failed solve is tried once more with it (docs/design.md, "Newton after
+        # growth").
+        options["fallback_linesearch"] = "l2"
     cracks = study.cracks
     if cracks.initial or study.growth.enabled:
         options["crack_model"] = cracks.crack_model(study.materials.values())

@@ -102,6 +102,7 @@ JACOBIAN_REUSE_CONTRACTION = 0.1
 """Modified Newton's default: reuse the Jacobian after an iteration that gained a digit."""
 
 
+
 def default_petsc_options() -> dict:
     """Newton with full steps and a direct MUMPS solve; tolerances suit the MPa·mm scales."""
     return {
@@ -146,6 +147,11 @@ class SwellingProblem:
             iteration reduces the residual by at least this factor
             (:class:`~dolfinx_xfem.xfem.newton.JacobianReuse`); 0 gives full Newton. The
             tolerances are the same either way.
+        fallback_linesearch: when Newton fails (a divergence reason, not a PETSc error), the
+            step is tried once more from the same initial guess with this SNES line search and
+            up to ``fallback_max_it`` iterations, same tolerances (:meth:`solve_step`); None
+            (default): no second try. Growth runs of the bead use ``"l2"``.
+        fallback_max_it: the second try's ``snes_max_it``.
     """
 
     def __init__(self, mesh, cell_tags, materials: Mapping[int, Material],
@@ -155,7 +161,8 @@ class SwellingProblem:
                  displacement_degree: int = 2, chemical_potential_degree: int = 1,
                  quadrature_degree: int = 4, petsc_options: dict | None = None,
                  petsc_options_prefix: str = "swelling_",
-                 jacobian_reuse: float = JACOBIAN_REUSE_CONTRACTION):
+                 jacobian_reuse: float = JACOBIAN_REUSE_CONTRACTION,
+                 fallback_linesearch: str | None = None, fallback_max_it: int = 50):
         if mesh.topology.dim != 2 or mesh.geometry.dim != 2:
             raise ValueError("SwellingProblem needs a 2D mesh with 2D coordinates (plane strain)")
         if displacement_degree < 1 or chemical_potential_degree < 1:
@@ -207,6 +214,9 @@ class SwellingProblem:
         self._petsc_options_prefix = petsc_options_prefix
         self.jacobian_reuse = xfem.JacobianReuse(jacobian_reuse)
         """Modified Newton's rule and its counts of the last solve (assemblies, reuses)."""
+        self.fallback_linesearch = fallback_linesearch
+        """Line search of the second try of a failed Newton solve (None: no second try)."""
+        self.fallback_max_it = int(fallback_max_it)
         self._fluid_fraction = self.expression_at_quadrature_points(
             self.bulk.fluid_fraction(self.u), quadrature_degree)
         if crack_model is None:
@@ -711,6 +721,33 @@ class SwellingProblem:
         self.dt.value = dt
         if guess == "accepted":
             self.w.x.array[:] = self.w_n.x.array
+        start = self.w.x.array.copy()
+        result = self._newton(dt)
+        linesearch = self.snes.getLineSearch()
+        first = linesearch.getType()
+        if (result.reason.startswith("DIVERGED") and self.fallback_linesearch is not None
+                and self.fallback_linesearch != first):
+            # A second try from the same guess with another line search and more iterations:
+            # the same equations and tolerances (docs/design.md, "Newton after growth").
+            self.w.x.array[:] = start
+            rtol, atol, stol, max_it = self.snes.getTolerances()
+            linesearch.setType(self.fallback_linesearch)
+            self.snes.setTolerances(max_it=max(max_it, self.fallback_max_it))
+            try:
+                second = self._newton(dt)
+            finally:
+                linesearch.setType(first)
+                self.snes.setTolerances(rtol, atol, stol, max_it)
+            logger.info("Newton failed (dt = %.3g s, %s line search: %s after %d its); with "
+                        "the %s line search: %s after %d its", dt, first, result.reason,
+                        result.iterations, self.fallback_linesearch, second.reason,
+                        second.iterations)
+            result = dataclasses.replace(second, iterations=result.iterations
+                                         + second.iterations)
+        return result
+
+    def _newton(self, dt: float) -> StepResult:
+        """One Newton solve from the current state (:meth:`solve_step`)."""
         try:
             self.problem.solve()
         except PETSc.Error as err:  # e.g. a failed factorisation: a failed step, not an escape
