@@ -102,7 +102,6 @@ JACOBIAN_REUSE_CONTRACTION = 0.1
 """Modified Newton's default: reuse the Jacobian after an iteration that gained a digit."""
 
 
-
 def default_petsc_options() -> dict:
     """Newton with full steps and a direct MUMPS solve; tolerances suit the MPa·mm scales."""
     return {
