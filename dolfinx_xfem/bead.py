@@ -205,10 +205,11 @@ class BeadStudy:
 
     def __post_init__(self):
         g = self.geometry
-        unknown = sorted(set(self.growth.nucleation_materials) - set(BEAD_CELL_TAGS))
-        if unknown:
-            raise ParameterError(f"growth.nucleation_materials: no material {unknown} in the "
-                                 f"bead; it has {sorted(BEAD_CELL_TAGS)}")
+        for key in ("nucleation_materials", "arrest_materials"):
+            unknown = sorted(set(getattr(self.growth, key)) - set(BEAD_CELL_TAGS))
+            if unknown:
+                raise ParameterError(f"growth.{key}: no material {unknown} in the bead; it has "
+                                     f"{sorted(BEAD_CELL_TAGS)}")
         for crack in self.cracks.initial:
             if not crack.length < g.outer_radius - g.core_radius:
                 raise ParameterError(f"cracks.initial: length {crack.length} mm must be less "
@@ -324,7 +325,8 @@ def create_bead_growth(study: BeadStudy, problem, cell_tags, facet_tags) -> GelC
 
     Lengths come from the surface element size h: l_a = 3 h unless given, the spacing is
     ``spacing_elements`` × h. Nucleation sites are the midpoints of the outer surface's facets
-    of the materials in ``growth.nucleation_materials``.
+    of the materials in ``growth.nucleation_materials``; the cells of the materials in
+    ``growth.arrest_materials`` are barriers to growth.
     """
     options, h = study.growth, study.geometry.surface_size
     criterion = xfem.GrowthCriterion(
@@ -332,21 +334,23 @@ def create_bead_growth(study: BeadStudy, problem, cell_tags, facet_tags) -> GelC
         kink_limit_degrees=options.kink_limit_degrees, vertex_margin=options.vertex_margin,
         arrest_distance=options.arrest_distance, spacing=options.spacing_elements * h)
     candidates = None
+    mesh = problem.mesh
+    material = np.full(mesh.topology.index_map(2).size_local
+                       + mesh.topology.index_map(2).num_ghosts, -1)
+    material[cell_tags.indices] = cell_tags.values
     if options.nucleation and options.nucleation_materials:
-        mesh = problem.mesh
         facets = facet_tags.find(BEAD_FACET_TAGS["outer"])
         mesh.topology.create_connectivity(1, 2)
         f_to_c = mesh.topology.connectivity(1, 2)
-        material = np.full(mesh.topology.index_map(2).size_local
-                           + mesh.topology.index_map(2).num_ghosts, -1)
-        material[cell_tags.indices] = cell_tags.values
         allowed = [BEAD_CELL_TAGS[name] for name in options.nucleation_materials]
         facets = np.array([f for f in facets if material[f_to_c.links(f)[0]] in allowed],
                           dtype=np.int32)
         candidates = xfem.boundary_candidates(mesh, facets)
+    barriers = np.flatnonzero(np.isin(material, [BEAD_CELL_TAGS[name]
+                                                 for name in options.arrest_materials]))
     return GelCrackGrowth(problem, criterion, candidates=candidates,
                           max_rounds=options.max_rounds, watch_ratio=options.watch_ratio,
-                          capped_step=options.capped_step)
+                          capped_step=options.capped_step, barrier_cells=barriers)
 
 
 def radial_crack(mesh, geometry: BeadGeometry, crack: BeadCrack,

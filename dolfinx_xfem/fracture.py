@@ -60,6 +60,8 @@ class GrowthOptions:
     """Let new cracks nucleate at the bath surface."""
     nucleation_materials: list[str] = dataclasses.field(default_factory=lambda: ["shell"])
     """Materials whose bath surface may nucleate cracks."""
+    arrest_materials: list[str] = dataclasses.field(default_factory=lambda: ["core"])
+    """Materials no crack may enter: a tip that reaches one stops."""
     spacing_elements: float = 30.0
     """No nucleation within this many surface element sizes of a crack [-]."""
     max_rounds: int = 20
@@ -98,10 +100,12 @@ class GelCrackGrowth:
         criterion: the growth rule's parameters (:class:`~dolfinx_xfem.xfem.GrowthCriterion`).
         candidates: nucleation sites (:func:`~dolfinx_xfem.xfem.boundary_candidates`) or None.
         max_rounds, watch_ratio, capped_step: see the module.
+        barrier_cells: local cells no crack may enter (:class:`~dolfinx_xfem.xfem.CrackGrowth`).
     """
 
     def __init__(self, problem, criterion: xfem.GrowthCriterion, *, candidates=None,
-                 max_rounds: int = 20, watch_ratio: float = 0.9, capped_step: float = 0.1):
+                 max_rounds: int = 20, watch_ratio: float = 0.9, capped_step: float = 0.1,
+                 barrier_cells=None):
         if problem.crack_model is None:
             raise ValueError("crack growth needs a problem with a crack_model")
         self.problem = problem
@@ -111,7 +115,8 @@ class GelCrackGrowth:
                                ) * ufl.Identity(3)
         self.growth = xfem.CrackGrowth(
             problem.space, stress, problem.material_fields["ultimate_strength"], criterion,
-            candidates=candidates, quadrature_degree=problem._quadrature_degree)
+            candidates=candidates, quadrature_degree=problem._quadrature_degree,
+            barrier_cells=barrier_cells)
         self.max_rounds, self.watch_ratio, self.capped_step = max_rounds, watch_ratio, capped_step
         self.step_cap = math.inf
         """The largest Δt the time loop may take (``capped_step`` once cracks are close)."""

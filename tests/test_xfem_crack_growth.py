@@ -191,6 +191,29 @@ def test_mode_one_grows_straight_one_element_per_event(plate_solve):
     assert gap.max() < 2 * H
 
 
+def test_a_tip_stops_before_a_barrier():
+    """The cells right of x = 11 h are a barrier: the tip grows to them and stops, once."""
+    plate = Plate(dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, N, N), edge_crack())
+    midpoints = dolfinx.mesh.compute_midpoints(
+        plate.mesh, 2, np.arange(plate.mesh.topology.index_map(2).size_local
+                                 + plate.mesh.topology.index_map(2).num_ghosts, dtype=np.int32))
+    (u,), _ = plate.space.split(plate.w)
+    growth = xfem.CrackGrowth(plate.space, sigma(u), plate.strength,
+                              xfem.GrowthCriterion(averaging_length=1.5 * H),
+                              barrier_cells=np.flatnonzero(midpoints[:, 0] > 11 * H))
+    plate.strength.x.array[:] = 1e9
+    traction = growth.check(plate.cracks, plate.enrichment).max_ratio * 1e9
+    plate.strength.x.array[:] = 0.5 * traction  # every tip would grow
+    events = plate.grow(growth, 12)
+    kinds = [e.kind for e in events]
+    assert kinds[-1] == "arrest" and kinds.count("arrest") == 1
+    assert all(k == "propagate" for k in kinds[:-1]) and len(kinds) > 2
+    tip = plate.cracks[0].points[-1]
+    assert 10 * H - 1e-12 <= tip[0] <= 11 * H + 1e-12  # in the last column before it
+    assert growth.arrested == [(plate.cracks[0].name, "end")]
+    assert not growth.check(plate.cracks, plate.enrichment).events  # it stays stopped
+
+
 def test_a_tip_in_compression_never_grows():
     plate = Plate(dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, N, N), edge_crack(),
                   load=-1.0)

@@ -16,6 +16,8 @@ normal n would carry t*(n) = n·σ̄·n. Then:
   come within ``arrest_distance`` element sizes of another crack: there the enriched zones would
   overlap, which :class:`~dolfinx_xfem.xfem.enrichment.Enrichment` refuses (cracks must be two
   elements apart; a segment's enriched zone reaches about two elements beside it, hence 3).
+* **Barriers** (optional): a tip whose next cell is one of the given barrier cells stops there
+  (an ``arrest`` event, once): a material a crack may not enter.
 * **Nucleation.** Candidates are given points on the boundary (e.g. the midpoints of bath
   facets) with their cell and outward normal; a candidate nucleates when max t*(n) over the
   planes within ``kink_limit`` of the inward normal reaches its cell's τ_ult and no crack lies
@@ -229,11 +231,13 @@ class CrackGrowth:
             :func:`boundary_candidates`, or None for no nucleation.
         quadrature_degree: the points the stress is averaged over.
         name: names of nucleated cracks are ``f"{name} {k}"``, k counting all cracks.
+        barrier_cells: local cells (owned or ghost) no crack may enter: a tip whose next cell
+            is one of them stops. None: none.
     """
 
     def __init__(self, space: EnrichedFunctionSpace, stress, strength, criterion:
                  GrowthCriterion, *, candidates=None, quadrature_degree: int = 4,
-                 name: str = "crack"):
+                 name: str = "crack", barrier_cells=None):
         mesh = space.function_space.mesh
         self.mesh, self.criterion, self.strength, self.name = mesh, criterion, strength, name
         self.average = NonlocalAverage(stress, space, length=criterion.averaging_length,
@@ -243,6 +247,9 @@ class CrackGrowth:
         self._cell_size = np.max(np.linalg.norm(
             self._vertices - np.roll(self._vertices, 1, axis=1), axis=2), axis=1)
         self._h = mesh.comm.allreduce(float(self._cell_size.max(initial=0.0)), op=MPI.MAX)
+        self._barrier = np.zeros(len(self._vertices), dtype=bool)
+        if barrier_cells is not None:
+            self._barrier[np.asarray(barrier_cells, dtype=np.int64)] = True
         self._arrested: set[tuple[str, str]] = set()
         if candidates is None:
             candidates = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int32))
@@ -331,15 +338,15 @@ class CrackGrowth:
         return result
 
     def _advance(self, tip: np.ndarray, direction: np.ndarray):
-        """(strength of the cell ahead, exit point, cell size), or None outside (collective)."""
+        """The cell ahead: (strength, exit point, size, barrier?), or None outside (collective)."""
         cell, margin = _locate(self.mesh, self._vertices, tip + 1e-7 * self._h * direction)
-        data = np.zeros(4)
+        data = np.zeros(5)
         if cell >= 0:
             q = _exit_point(self._vertices[cell], tip, direction, self.criterion.vertex_margin)
             data[:] = self._cell_values(self.strength, np.array([cell]))[0], *q, \
-                self._cell_size[cell]
+                self._cell_size[cell], float(self._barrier[cell])
         data = self.mesh.comm.allreduce(data, op=MPI.SUM)
-        return None if margin < -_INSIDE else (data[0], data[1:3], data[3])
+        return None if margin < -_INSIDE else (data[0], data[1:3], data[3], data[4] > 0)
 
     def _decide(self, cracks, tips, plan, ahead):
         """Rank 0: the tips that grow or stop; the sites that may nucleate, best first."""
@@ -348,11 +355,11 @@ class CrackGrowth:
         for (k, at, tip, _), (_, traction), cell in zip(tips, plan, ahead, strict=False):
             if cell is None:
                 continue
-            strength, q, size = cell
+            strength, q, size, barrier = cell
             name = cracks[k].name
             others = [c for i, c in enumerate(new) if i != k]
-            if any(segment_distance(tip, q, c.points) < self.criterion.arrest_distance * size
-                   for c in others):
+            if barrier or any(segment_distance(tip, q, c.points)
+                              < self.criterion.arrest_distance * size for c in others):
                 events.append(CrackEvent("arrest", name, _pair(tip), _pair(tip),
                                          float(traction), float(strength)))
                 arrested.append((name, at))
