@@ -186,6 +186,9 @@ def test_bad_growth_input_is_refused(tmp_path):
     with pytest.raises(ParameterError, match="nucleation_materials"):
         dataclasses.replace(STUDY, growth=GrowthOptions(enabled=True,
                                                         nucleation_materials=["crust"]))
+    with pytest.raises(ParameterError, match="arrest_materials: no material"):
+        dataclasses.replace(STUDY, growth=GrowthOptions(enabled=True,
+                                                        arrest_materials=["mantle"]))
     study = dataclasses.replace(STUDY, growth=GrowthOptions(enabled=True, spacing_elements=0.5))
     problem, cell_tags, facet_tags = create_bead_problem(study, MPI.COMM_SELF)
     with pytest.raises(ValueError, match="spacing"):
