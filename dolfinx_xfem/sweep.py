@@ -421,7 +421,9 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
                 status[key] = _finish(jobs[key].folder, record)
                 for summary in summaries:
                     summary.write(status)
-                bar.finished(key, status[key], seconds, status)
+                waiting = [f for f in futures if not f.done()]
+                running = sum(f.running() for f in waiting) if scheduler is None else None
+                bar.finished(key, status[key], seconds, status, len(waiting), running)
                 if status[key] == "failed":
                     logger.warning("case %s failed (exit code %d): %s", key, code,
                                    _last_line(jobs[key].folder / LOG_FILE))
@@ -582,16 +584,23 @@ class _Progress:
 
             self.bar = tqdm(total=total, initial=done, unit="case", dynamic_ncols=True)
 
-    def finished(self, name: str, outcome: str, seconds: float, status: dict) -> None:
+    def finished(self, name: str, outcome: str, seconds: float, status: dict, waiting: int,
+                 running: int | None) -> None:
+        """A case ended; ``waiting`` are not done, ``running`` of them run (None: on a cluster)."""
         self.done += 1
-        to_go = sum(s == "queued" for s in status.values())
         failed = sum(s == "failed" for s in status.values())
+        if running is None:
+            state = {"running_or_queued": waiting}
+            text = f"{waiting} running or queued"
+        else:
+            state = {"running": running, "queued": waiting - running}
+            text = f"{running} running, {waiting - running} queued"
         if self.bar is not None:
-            self.bar.set_postfix(running_or_queued=to_go, failed=failed, refresh=False)
+            self.bar.set_postfix(**state, failed=failed, refresh=False)
             self.bar.update()
         else:
-            logger.info("[%d/%d] %s: %s after %.0f s; %d running or queued, %d failed",
-                        self.done, self.total, name, outcome, seconds, to_go, failed)
+            logger.info("[%d/%d] %s: %s after %.0f s; %s, %d failed", self.done, self.total,
+                        name, outcome, seconds, text, failed)
 
     def close(self) -> None:
         if self.bar is not None:
