@@ -40,7 +40,7 @@ for all its studies).
 Run the sweep again to resume it: a finished case is skipped (a failed one too, unless
 ``retry_failed``), an interrupted one resumes from its checkpoint (or starts again if it made
 none). A case that another process is still running (a sweep killed without its cases) is
-left to it: each running case holds a lock on its ``case.lock``.
+left to it: the process of a running case holds a lock on its ``case.lock``.
 """
 
 from __future__ import annotations
@@ -287,13 +287,20 @@ def run_case_process(command: list[str], folder: str) -> dict:
     env = dict(os.environ)
     for name in _SINGLE_THREADED:
         env.setdefault(name, "1")
-    with open(folder / LOG_FILE, "a", encoding="utf-8") as log:
-        log.write(f"\n$ {' '.join(command)}\n")
-        log.flush()
-        process = subprocess.Popen(command, cwd=folder, stdout=log, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, env=env)
-        _, status, usage = os.wait4(process.pid, 0)
-        process.returncode = os.waitstatus_to_exitcode(status)
+    lock = _CaseLock(folder)
+    if not lock.held:
+        return {"exit_code": None, "busy": True, "started": start, "ended": time.time()}
+    try:
+        with open(folder / LOG_FILE, "a", encoding="utf-8") as log:
+            log.write(f"\n$ {' '.join(command)}\n")
+            log.flush()
+            process = subprocess.Popen(command, cwd=folder, stdout=log,
+                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                       env=env, pass_fds=(lock.fd,))
+            _, status, usage = os.wait4(process.pid, 0)
+            process.returncode = os.waitstatus_to_exitcode(status)
+    finally:
+        lock.release()
     return {"exit_code": process.returncode, "started": start, "ended": time.time(),
             "peak_memory": usage.ru_maxrss / 1024}
 
@@ -314,7 +321,11 @@ def _outcome(folder: pathlib.Path) -> str:
 
 
 class _CaseLock:
-    """``case.lock``, held (flock) by the process that runs the case and its children."""
+    """``case.lock`` (flock), held while the case runs.
+
+    The process that runs the case passes it on to the case's own process, so that it stays
+    held while the case runs even if the sweep dies.
+    """
 
     def __init__(self, folder: pathlib.Path):
         self.fd = os.open(folder / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
@@ -323,6 +334,11 @@ class _CaseLock:
         except BlockingIOError:
             os.close(self.fd)
             self.fd = None
+
+    @property
+    def held(self) -> bool:
+        """Whether this process got the lock (else another runs the case)."""
+        return self.fd is not None
 
     def release(self) -> None:
         if self.fd is not None:
@@ -384,17 +400,18 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
     for job in jobs.values():
         _prepare(job)
     status = {key: _outcome(job.folder) for key, job in jobs.items()}
-    todo, locks = [], {}
+    todo = []
     for key, job in jobs.items():
         command = _command(job, retry_failed)
         if command is None:
             continue
-        lock = _CaseLock(job.folder)
-        if lock.fd is None:
+        probe = _CaseLock(job.folder)
+        free = probe.held
+        probe.release()
+        if not free:
             logger.warning("case %s is being run by another process: left to it", key)
             status[key] = "busy"
             continue
-        locks[key] = lock
         todo.append((key, command))
     summaries = [_Summary(sweep) for sweep in sweeps]
     for summary in summaries:
@@ -417,7 +434,10 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
                 key = futures[future]
                 record = future.result()
                 code, seconds = record["exit_code"], record["ended"] - record["started"]
-                locks.pop(key).release()
+                if record.get("busy"):  # another process took it since the probe
+                    logger.warning("case %s is being run by another process: left to it", key)
+                    status[key] = "busy"
+                    continue
                 status[key] = _finish(jobs[key].folder, record)
                 for summary in summaries:
                     summary.write(status)
@@ -436,8 +456,6 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
         raise
     finally:
         bar.close()
-        for lock in locks.values():
-            lock.release()
     return SweepResult(status, [summary.path for summary in summaries])
 
 

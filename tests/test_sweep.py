@@ -313,3 +313,28 @@ name = "baseline"
 """, "third.toml")
     refused = _sweep(tmp_path, "first.toml", "third.toml")
     assert refused.returncode == 2 and "different studies" in refused.stderr
+
+
+def test_a_case_left_running_by_a_killed_sweep_is_left_to_it(tmp_path):
+    _write_base(tmp_path, end_time=2.0)
+    _grid_sweep(tmp_path, workers=1, moduli=[2.0])
+    case = tmp_path / "results" / "shear_modulus=2"
+    process = subprocess.Popen([sys.executable, "-m", "dolfinx_xfem", "sweep", "sweep.toml",
+                                "--quiet"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while not (case / "history.csv").exists():  # the case runs
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.02)
+    process.kill()  # the sweep alone: its case goes on, holding case.lock
+    process.wait()
+    busy = _sweep(tmp_path, "sweep.toml")
+    assert busy.returncode == 1 and "is being run by another process" in busy.stderr
+    while _provenance(case)["outcome"] == "running":  # the orphan finishes the case
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    time.sleep(1.0)  # and exits
+    again = _sweep(tmp_path, "sweep.toml")
+    assert again.returncode == 0 and "0 to run" in again.stderr, again.stderr
+    assert _provenance(case)["outcome"] == "completed"
+    assert len(_provenance(case)["segments"]) == 1  # run once, by the orphan
