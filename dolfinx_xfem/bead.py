@@ -829,11 +829,14 @@ class _PictureTaker:
             # Each initial crack close up around its mouth, true scale (the opening is real).
             for k, crack in enumerate(p.cracks[: len(self.study.cracks.initial)]):
                 x, y = 0.48 * crack.points[0] / np.linalg.norm(crack.points[0])
-                pictures.append(xfem.plot_field(
-                    p.enrichment, p.w, self.directory / f"crack{k}_mu_{tag}.png", field=1,
-                    title=f"{crack.name}, chemical potential, t = {time:.4g} s",
-                    label="μ [MPa]", box=(x - 0.06, x + 0.06, y - 0.06, y + 0.06),
-                    clim="view"))
+                try:
+                    pictures.append(xfem.plot_field(
+                        p.enrichment, p.w, self.directory / f"crack{k}_mu_{tag}.png", field=1,
+                        title=f"{crack.name}, chemical potential, t = {time:.4g} s",
+                        label="μ [MPa]", box=(x - 0.06, x + 0.06, y - 0.06, y + 0.06),
+                        clim="view"))
+                except xfem.EmptyViewError as err:  # a crack that gapes far open
+                    logger.warning("no close-up of %s at t = %.4g s: %s", crack.name, time, err)
             pictures.append(render_cracked_bead(
                 p, self.directory / f"bead_hoop_stress_{tag}.png", time=time,
                 stress_expression=self.observables.hoop_effective, strength=strength,

@@ -132,3 +132,13 @@ def test_cracked_field_in_one_call(tmp_path):
     assert picture.clim[1] - picture.clim[0] > 0.5 * (max(mu.max(), 0) - mu.min())
     mask, inside = body_pixels(picture)
     assert mask.sum() > 0.3 * mask.size
+
+
+def test_a_view_box_with_nothing_in_it_is_its_own_error(tmp_path):
+    from dolfinx_xfem.xfem import EmptyViewError, draw_triangles
+
+    triangles = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
+    with pytest.raises(EmptyViewError, match="nothing is drawn in the view box"):
+        draw_triangles(triangles, np.array([1.0]), tmp_path / "empty.png",
+                       box=(5.0, 6.0, 5.0, 6.0), clim="view")
+    assert not (tmp_path / "empty.png").exists()

@@ -59,7 +59,7 @@ from dolfinx_xfem.xfem.output import (
     gather_split_grid,
     plot_crack_paths,
 )
-from dolfinx_xfem.xfem.pictures import Picture, draw_triangles, plot_field
+from dolfinx_xfem.xfem.pictures import EmptyViewError, Picture, draw_triangles, plot_field
 from dolfinx_xfem.xfem.pieces import (
     BodyParts,
     UnsupportedPart,
@@ -96,7 +96,7 @@ __all__ = [
     "JacobianReuse",
     "NonlinearProblem",
     "NonlocalAverage",
-    "Picture",
+    "EmptyViewError", "Picture",
     "QuadratureEvaluator",
     "SplitVTXWriter",
     "UnsupportedPart",

@@ -25,9 +25,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Picture", "SplitTriangles", "boundary_edges", "coincident_vertices", "colour_range",
-           "draw_triangles",
-           "gather_split_triangles", "plot_field"]
+__all__ = ["EmptyViewError", "Picture", "SplitTriangles", "boundary_edges", "coincident_vertices",
+           "colour_range", "draw_triangles", "gather_split_triangles", "plot_field"]
 
 SEQUENTIAL, DIVERGING = "viridis", "RdBu_r"
 """The default colour maps of one-signed quantities and of quantities of both signs."""
@@ -77,6 +76,10 @@ class SplitTriangles:
     values: np.ndarray
     cracks: np.ndarray
 
+
+
+class EmptyViewError(ValueError):
+    """A picture's view box holds nothing of the body (``clim="view"`` has no range)."""
 
 def gather_split_triangles(enrichment: Enrichment, w, field: int, *,
                            displacement: int | None = 0, component: int | None = None,
@@ -221,7 +224,7 @@ def draw_triangles(triangles: np.ndarray, values: np.ndarray, filename: str | pa
         x, y = triangles[..., 0], triangles[..., 1]
         seen = np.any((x >= box[0]) & (x <= box[1]) & (y >= box[2]) & (y <= box[3]), axis=1)
         if not seen.any():
-            raise ValueError(f"draw_triangles: nothing is drawn in the view box {box}")
+            raise EmptyViewError(f"draw_triangles: nothing is drawn in the view box {box}")
         clim = colour_range(values[seen])[0]
     clim, cmap = colour_range(values, clim, cmap)
     norm = matplotlib.colors.Normalize(vmin=clim[0], vmax=clim[1])
