@@ -7,6 +7,15 @@ faces'). In plane strain, Nanson's formula gives the current normal and the stre
 .. math:: n = \frac{F^{-T} N}{|F^{-T} N|}, \qquad
           \lambda_t = \frac{d\Gamma}{d\Gamma_0} = J\,|F^{-T} N| .
 
+Both are computed from Nanson's area vector a = J F⁻ᵀN = cof(F) N (:func:`area_normal`), in
+plane strain the current tangent F T turned by 90° (T = N turned by −90°): n = a/|a| and
+λ_t = |a|. For J > 0 that is the formula above; but F here is the mean of the faces' gradients,
+and where the two faces have turned far from each other (a wide-open wedge near a tip) the
+mean can lose its rank although each face's J is positive: J F⁻ᵀN stays the normal of the
+faces' mean tangent through J = 0, while F⁻ᵀN/|F⁻ᵀN| would flip sign there and u_n with it
+(measured on the coarse bead at t = 4.9663 s, docs/design.md, "A crack's normal on a wide
+wedge").
+
 Traction continuity (paper eq. 9): on each face
 
 .. math:: P N = J|F^{-T}N|\, t_d - J\, p_d\, F^{-T} N, \qquad p_d = \mu_d + \pi_d,
@@ -19,7 +28,7 @@ fluid without fixed charge, ``docs/model.md``). In the weak form the crack adds
 
 import ufl
 
-__all__ = ["crack_stretch", "current_normal", "exchange_flux", "face_traction",
+__all__ = ["area_normal", "crack_stretch", "current_normal", "exchange_flux", "face_traction",
            "normal_opening", "plane_inverse_transpose", "stored_fluid"]
 
 
@@ -28,16 +37,28 @@ def plane_inverse_transpose(F):
     return ufl.inv(ufl.as_matrix([[F[0, 0], F[0, 1]], [F[1, 0], F[1, 1]]])).T
 
 
+def area_normal(F, N):
+    """Nanson's a = J F⁻ᵀN = cof(F) N of a plane-strain 3×3 F (2-vector), linear in F.
+
+    In plane strain cof(F) N is the current image F T of the tangent T = (N₁, −N₀), turned by
+    +90°: it needs no inverse and does not change sign with J (module docstring).
+    """
+    return ufl.as_vector([F[1, 1] * N[0] - F[1, 0] * N[1], -F[0, 1] * N[0] + F[0, 0] * N[1]])
+
+
 def current_normal(F, N):
-    """The crack normal in the current configuration, n = F⁻ᵀN / ‖F⁻ᵀN‖ (2-vector)."""
-    m = plane_inverse_transpose(F) * N
-    return m / ufl.sqrt(ufl.dot(m, m))
+    """The crack normal in the current configuration, n = a/|a| with a = J F⁻ᵀN (2-vector).
+
+    The normal of the current tangent F T; for J > 0 it is F⁻ᵀN/|F⁻ᵀN|.
+    """
+    a = area_normal(F, N)
+    return a / ufl.sqrt(ufl.dot(a, a))
 
 
 def crack_stretch(F, N):
-    """λ_t = J|F⁻ᵀN| = dΓ/dΓ₀, the stretch of the crack line (plane strain)."""
-    m = plane_inverse_transpose(F) * N
-    return ufl.det(F) * ufl.sqrt(ufl.dot(m, m))
+    """λ_t = |J F⁻ᵀN| = |F T| = dΓ/dΓ₀, the stretch of the crack line (plane strain)."""
+    a = area_normal(F, N)
+    return ufl.sqrt(ufl.dot(a, a))
 
 
 def normal_opening(jump, F, N):
@@ -47,7 +68,7 @@ def normal_opening(jump, F, N):
 
 def stored_fluid(jump, F, N):
     """Fluid held in the crack per reference length, [[u]]·(J F⁻ᵀN) = u_n λ_t [mm²/mm]."""
-    return ufl.dot(jump, ufl.det(F) * plane_inverse_transpose(F) * N)
+    return ufl.dot(jump, area_normal(F, N))
 
 
 def face_traction(F, N, jump, crack_pressure, cohesive_law=None, history=None, strength=None,
@@ -65,13 +86,12 @@ def face_traction(F, N, jump, crack_pressure, cohesive_law=None, history=None, s
         strength: τ_ult of the crack's material (needed with a cohesive law).
         toughness: G_c of the crack's material (needed with a cohesive law).
     """
-    m = plane_inverse_transpose(F) * N
-    J = ufl.det(F)
-    traction = -J * crack_pressure * m
+    a = area_normal(F, N)  # J F⁻ᵀN
+    traction = -crack_pressure * a
     if cohesive_law is not None:
-        n = m / ufl.sqrt(ufl.dot(m, m))
-        traction += J * ufl.sqrt(ufl.dot(m, m)) * cohesive_law.traction(jump, n, history,
-                                                                        strength, toughness)
+        stretch = ufl.sqrt(ufl.dot(a, a))  # J|F⁻ᵀN|
+        traction += stretch * cohesive_law.traction(jump, a / stretch, history, strength,
+                                                    toughness)
     return traction
 
 
