@@ -8,11 +8,11 @@ faces'). In plane strain, Nanson's formula gives the current normal and the stre
           \lambda_t = \frac{d\Gamma}{d\Gamma_0} = J\,|F^{-T} N| .
 
 Both are computed from Nanson's area vector a = J F⁻ᵀN = cof(F) N (:func:`area_normal`), in
-plane strain the current tangent F T turned by 90° (T = N turned by −90°): n = a/|a| and
-λ_t = |a|. For J > 0 that is the formula above; but F here is the mean of the faces' gradients,
+plane strain the current tangent F T turned by 90° (T = N turned by −90°): n = a/‖a‖ and
+λ_t = ‖a‖. For J > 0 that is the formula above; but F here is the mean of the faces' gradients,
 and where the two faces have turned far from each other (a wide-open wedge near a tip) the
 mean can lose its rank although each face's J is positive: J F⁻ᵀN stays the normal of the
-faces' mean tangent through J = 0, while F⁻ᵀN/|F⁻ᵀN| would flip sign there and u_n with it
+faces' mean tangent through J = 0, while F⁻ᵀN/‖F⁻ᵀN‖ would flip sign there and u_n with it
 (measured on the coarse bead at t = 4.9663 s, docs/design.md, "A crack's normal on a wide
 wedge").
 
@@ -47,16 +47,16 @@ def area_normal(F, N):
 
 
 def current_normal(F, N):
-    """The crack normal in the current configuration, n = a/|a| with a = J F⁻ᵀN (2-vector).
+    """The crack normal in the current configuration, n = a/‖a‖ with a = J F⁻ᵀN (2-vector).
 
-    The normal of the current tangent F T; for J > 0 it is F⁻ᵀN/|F⁻ᵀN|.
+    The normal of the current tangent F T; for J > 0 it is F⁻ᵀN/‖F⁻ᵀN‖.
     """
     a = area_normal(F, N)
     return a / ufl.sqrt(ufl.dot(a, a))
 
 
 def crack_stretch(F, N):
-    """λ_t = |J F⁻ᵀN| = |F T| = dΓ/dΓ₀, the stretch of the crack line (plane strain)."""
+    """λ_t = ‖J F⁻ᵀN‖ = ‖F T‖ = dΓ/dΓ₀, the stretch of the crack line (plane strain)."""
     a = area_normal(F, N)
     return ufl.sqrt(ufl.dot(a, a))
 
