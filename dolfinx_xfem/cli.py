@@ -117,7 +117,9 @@ def _parser() -> argparse.ArgumentParser:
                        help="run the cases on the workers of this dask.distributed scheduler "
                             "(tcp://host:8786); they must see the sweep's folder")
     sweep.add_argument("--retry-failed", action="store_true",
-                       help="run the cases that failed before again, from the start")
+                       help="take the cases that failed on again, from their last "
+                            "checkpoint if they have one (e.g. after a fix), else from the "
+                            "start")
     _add_feedback_flags(sweep)
     report = sub.add_parser(
         "report", help="the reproduction report of the paper's studies, from their results",

@@ -38,9 +38,10 @@ folder, run once (``dolfinx-xfem sweep studies/paper/*.toml`` runs the paper's b
 for all its studies).
 
 Run the sweep again to resume it: a finished case is skipped (a failed one too, unless
-``retry_failed``), an interrupted one resumes from its checkpoint (or starts again if it made
-none). A case that another process is still running (a sweep killed without its cases) is
-left to it: the process of a running case holds a lock on its ``case.lock``.
+``retry_failed``: then it resumes from its last checkpoint, e.g. after a fix), an interrupted
+one resumes from its checkpoint (or starts again if it made none). A case that another process
+is still running (a sweep killed without its cases) is left to it: the process of a running
+case holds a lock on its ``case.lock``.
 """
 
 from __future__ import annotations
@@ -365,7 +366,7 @@ def _command(job: _Job, retry_failed: bool) -> list[str] | None:
     run = [*_launcher(job.ranks), "-m", "dolfinx_xfem", "run"]
     if outcome == "completed" or (outcome == "failed" and not retry_failed):
         return None
-    if outcome in ("running", "interrupted") and (folder / "checkpoint.h5").exists():
+    if outcome in ("running", "interrupted", "failed") and (folder / "checkpoint.h5").exists():
         return [*run, "--resume", ".", "--no-progress"]
     return [*run, CASE_FILE, "--no-progress", *(["--overwrite"] if outcome != "pending" else [])]
 
@@ -385,7 +386,8 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
             they come.
         scheduler: address of a dask.distributed scheduler (``tcp://host:8786``) to run the
             cases on its workers.
-        retry_failed: run failed cases again (from the start).
+        retry_failed: take failed cases on again, from their last checkpoint (the state where
+            they failed) if they have one, else from the start.
         progress: a progress bar on a terminal, else a log line per finished case.
 
     Returns:
