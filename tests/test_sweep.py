@@ -316,7 +316,7 @@ name = "baseline"
 
 
 def test_a_case_left_running_by_a_killed_sweep_is_left_to_it(tmp_path):
-    _write_base(tmp_path, end_time=2.0)
+    _write_base(tmp_path, end_time=30.0)  # it runs on well after the next sweep starts (~1 s)
     _grid_sweep(tmp_path, workers=1, moduli=[2.0])
     case = tmp_path / "results" / "shear_modulus=2"
     process = subprocess.Popen([sys.executable, "-m", "dolfinx_xfem", "sweep", "sweep.toml",
