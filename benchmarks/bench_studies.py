@@ -29,25 +29,17 @@ import tomllib
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-def _toml_value(value) -> str:
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, list):
-        return "[" + ", ".join(map(_toml_value, value)) + "]"
-    return repr(value)
-
-
 def _rewrite(sweep: pathlib.Path, base: pathlib.Path, directory: pathlib.Path) -> str:
     """The sweep file with its base and directory replaced."""
+    from dolfinx_xfem.parameters import toml_value
+
     table = tomllib.loads(sweep.read_text(encoding="utf-8"))
     table["sweep"].update(base=str(base), directory=str(directory))
-    lines = ["[sweep]"] + [f"{k} = {_toml_value(v)}" for k, v in table["sweep"].items()]
+    lines = ["[sweep]"] + [f"{k} = {toml_value(v)}" for k, v in table["sweep"].items()]
     if "grid" in table:
-        lines += ["[grid]"] + [f'"{k}" = {_toml_value(v)}' for k, v in table["grid"].items()]
+        lines += ["[grid]"] + [f'"{k}" = {toml_value(v)}' for k, v in table["grid"].items()]
     for case in table.get("cases", []):
-        lines += ["[[cases]]"] + [f'"{k}" = {_toml_value(v)}' for k, v in case.items()]
+        lines += ["[[cases]]"] + [f'"{k}" = {toml_value(v)}' for k, v in case.items()]
     return "\n".join(lines) + "\n"
 
 

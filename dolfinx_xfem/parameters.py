@@ -14,7 +14,7 @@ import tomllib
 import types
 import typing
 
-__all__ = ["dataclass_from_table", "read_text", "read_toml", "to_toml"]
+__all__ = ["dataclass_from_table", "read_text", "read_toml", "to_toml", "toml_value"]
 
 
 def read_text(path: str | pathlib.Path, what: str = "study file") -> str:
@@ -46,14 +46,14 @@ def read_text(path: str | pathlib.Path, what: str = "study file") -> str:
                          f"{line} ({err.reason})") from err
 
 
-def read_toml(path: str | pathlib.Path) -> dict:
+def read_toml(path: str | pathlib.Path, what: str = "study file") -> dict:
     """Read a TOML file; errors (see :func:`read_text`, and invalid TOML) name the file."""
     path = pathlib.Path(path)
-    text = read_text(path)
+    text = read_text(path, what)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"study file {path} is not valid TOML: {err}") from err
+        raise ValueError(f"{what} {path} is not valid TOML: {err}") from err
 
 
 def dataclass_from_table(cls, table, where: str):
@@ -123,7 +123,7 @@ def to_toml(sections: dict) -> str:
                 if isinstance(value, list) and value and dataclasses.is_dataclass(value[0]):
                     tables.append((field.name, value, doc))  # arrays of tables come last
                     continue
-                lines.append(f"{field.name} = {_toml_value(value)}" + (f"  # {doc}" if doc
+                lines.append(f"{field.name} = {toml_value(value)}" + (f"  # {doc}" if doc
                                                                        else ""))
             lines.append("")
             for field_name, items, doc in tables:
@@ -140,13 +140,14 @@ def to_toml(sections: dict) -> str:
     return "\n".join(lines)
 
 
-def _toml_value(value) -> str:
+def toml_value(value) -> str:
+    """A value in TOML (strings quoted, lists bracketed)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     return repr(value)
 
 

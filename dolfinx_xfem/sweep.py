@@ -48,8 +48,7 @@ from __future__ import annotations
 
 from dolfinx_xfem.bead import bead_study_from_table, bead_study_to_toml
 from dolfinx_xfem.bead_results import OBSERVABLE_UNITS, run_observables
-from dolfinx_xfem.materials import ParameterError
-from dolfinx_xfem.parameters import read_text
+from dolfinx_xfem.parameters import read_toml
 
 import concurrent.futures
 import copy
@@ -67,7 +66,6 @@ import re
 import subprocess
 import sys
 import time
-import tomllib
 
 __all__ = ["CASE_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
            "run_sweep"]
@@ -142,20 +140,13 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
             not a list of values, a case whose study is invalid, two cases of one name).
     """
     path = pathlib.Path(path)
-    try:
-        table = tomllib.loads(read_text(path, "sweep file"))
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"sweep file {path} is not valid TOML: {err}") from err
+    table = read_toml(path, "sweep file")
     unknown = sorted(set(table) - {"sweep", "grid", "cases"})
     if unknown:
         raise ValueError(f"{path}: unknown table(s) {unknown}; a sweep file has [sweep], "
                          f"[grid] and [[cases]]")
     settings = _settings(path, table.get("sweep"))
-    base_path = (path.parent / settings["base"]).resolve()
-    try:
-        base = tomllib.loads(read_text(base_path, "base study"))
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: base study {base_path} is not valid TOML: {err}") from err
+    base = read_toml((path.parent / settings["base"]).resolve(), "base study")
     grid = table.get("grid", {})
     if not isinstance(grid, dict):
         raise ValueError(f"{path}: grid must be a table of lists of values")
@@ -226,9 +217,7 @@ def _case_study(path: pathlib.Path, base: dict, changes: dict, name: str) -> str
     try:
         study = bead_study_from_table(table, f"case {name!r}")
         meshes.check_cell_count(study.geometry)
-    except ParameterError as err:
-        raise ValueError(f"{path}: case {name!r}: {err}") from err
-    except ValueError as err:
+    except ValueError as err:  # a ParameterError too
         raise ValueError(f"{path}: case {name!r}: {err}") from err
     return bead_study_to_toml(study)
 
