@@ -12,15 +12,15 @@ the paper's introduction).
 from __future__ import annotations
 
 from dolfinx_xfem.output import read_csv
+from dolfinx_xfem.run_folder import read_outcome
 
 import dataclasses
-import json
 import math
 import pathlib
 import tomllib
 
 __all__ = ["OBSERVABLE_UNITS", "CrackLengths", "NucleationSite", "read_crack_lengths",
-           "read_nucleation_sites", "run_observables"]
+           "read_events", "read_nucleation_sites", "run_observables"]
 
 OBSERVABLE_UNITS = {
     "outcome": "", "end_time": "s", "steps": "-", "fluid_uptake": "mm²", "radius_gain": "mm",
@@ -67,15 +67,16 @@ def read_crack_lengths(folder: str | pathlib.Path) -> CrackLengths:
     return CrackLengths(times, lengths, [n for n in times if times[n][0] == first])
 
 
-def _events(folder: pathlib.Path) -> list[dict]:
-    path = folder / "events.csv"
+def read_events(folder: str | pathlib.Path) -> list[dict]:
+    """The rows of a run's ``events.csv`` (none if the run had no growth)."""
+    path = pathlib.Path(folder) / "events.csv"
     return read_csv(path) if path.exists() else []
 
 
 def read_nucleation_sites(folder: str | pathlib.Path) -> list[NucleationSite]:
     """The nucleations of a run, in the order they happened."""
     return [NucleationSite(e["crack"], e["time"], e["angle"])
-            for e in _events(pathlib.Path(folder)) if e["kind"] == "nucleate"]
+            for e in read_events(folder) if e["kind"] == "nucleate"]
 
 
 def run_observables(folder: str | pathlib.Path) -> dict:
@@ -103,12 +104,10 @@ def run_observables(folder: str | pathlib.Path) -> dict:
     history = read_csv(folder / "history.csv")
     radius = tomllib.loads((folder / "study.toml").read_text(encoding="utf-8"))[
         "geometry"]["outer_radius"]
-    provenance = folder / "provenance.json"
-    outcome = (json.loads(provenance.read_text(encoding="utf-8")).get("outcome", "")
-               if provenance.exists() else "")
+    outcome = read_outcome(folder) or ""
     last = history[-1]
     cracks = read_crack_lengths(folder)
-    events = _events(folder)
+    events = read_events(folder)
     onsets = [e["time"] for e in events
               if e["kind"] == "propagate" and e["crack"] in cracks.initial]
     sites = read_nucleation_sites(folder)

@@ -18,7 +18,7 @@ per G_middle) and ``capacity_vs_fracture.png``.
 
 from __future__ import annotations
 
-from dolfinx_xfem.reproduction import read_study
+from dolfinx_xfem.reproduction import read_study, study_value
 
 import csv
 import dataclasses
@@ -66,29 +66,22 @@ class DesignPoint:
         return False if self.finished else None
 
 
-def _value(study: dict, key: str) -> float:
-    table = study
-    for part in key.split("."):
-        table = table[part]
-    return table
-
-
 def design_points(swelling_sweep, fracture_sweep) -> list[DesignPoint]:
     """The designs of the fracture sweep with the swelling of their intact beads."""
     swelling = {}
     for case in read_study(swelling_sweep):
-        key = (_value(case.study, "materials.shell.shear_modulus"),
-               _value(case.study, "materials.middle.shear_modulus"))
+        key = (study_value(case.study, "materials.shell.shear_modulus"),
+               study_value(case.study, "materials.middle.shear_modulus"))
         swelling[key] = case.observables if case.finished else None
     points = []
     for case in read_study(fracture_sweep):
-        g_shell = _value(case.study, "materials.shell.shear_modulus")
-        g_middle = _value(case.study, "materials.middle.shear_modulus")
+        g_shell = study_value(case.study, "materials.shell.shear_modulus")
+        g_middle = study_value(case.study, "materials.middle.shear_modulus")
         intact = swelling.get((g_shell, g_middle))
         o = case.observables
         initial = o["initial_crack_length"] - o["initial_crack_growth"] if o else math.nan
         points.append(DesignPoint(
-            g_shell, _value(case.study, "materials.shell.ultimate_strength"), g_middle,
+            g_shell, study_value(case.study, "materials.shell.ultimate_strength"), g_middle,
             intact["radius_gain"] if intact else math.nan,
             intact["fluid_uptake"] if intact else math.nan,
             intact["end_time"] if intact else math.nan,

@@ -10,7 +10,12 @@ stopped before its end time, the finding says so.
 
 from __future__ import annotations
 
-from dolfinx_xfem.bead_results import read_crack_lengths, read_nucleation_sites, run_observables
+from dolfinx_xfem.bead_results import (
+    read_crack_lengths,
+    read_events,
+    read_nucleation_sites,
+    run_observables,
+)
 from dolfinx_xfem.output import read_csv
 from dolfinx_xfem.sweep import load_sweep
 
@@ -22,7 +27,7 @@ import tomllib
 import numpy as np
 
 __all__ = ["PAPER_STUDIES", "Finding", "StudyCase", "crack_paths", "findings", "read_study",
-           "read_variants", "write_report"]
+           "read_variants", "study_value", "write_report"]
 
 PAPER_STUDIES = {
     "fig2_4_shell_modulus": ("Figs. 2 and 4", "materials.shell.shear_modulus", "G_shell [MPa]"),
@@ -88,7 +93,8 @@ class Finding:
     """None: not judged (a run is missing or stopped before what the statement needs)."""
 
 
-def _lookup(table: dict, key: str):
+def study_value(table: dict, key: str):
+    """The value of a dotted key (``materials.shell.shear_modulus``) in a study's tables."""
     for part in key.split("."):
         table = table[part]
     return table
@@ -100,7 +106,7 @@ def _study_case(folder: pathlib.Path, case, key: str | None, name: str) -> Study
         observed = run_observables(folder)
     except ValueError:
         observed = None
-    return StudyCase(name, folder, _lookup(study, key) if key else None, study, observed)
+    return StudyCase(name, folder, study_value(study, key) if key else None, study, observed)
 
 
 def _ordered(cases: list[StudyCase]) -> list[StudyCase]:
@@ -150,7 +156,7 @@ def crack_paths(case: StudyCase, until: float = math.inf) -> dict[str, np.ndarra
     geometry = case.study["geometry"]
     radius = geometry["outer_radius"]
     lengths = read_crack_lengths(case.folder)
-    events = [e for e in _events(case.folder) if e["time"] <= until]
+    events = [e for e in read_events(case.folder) if e["time"] <= until]
     paths: dict[str, list] = {}
     for name, crack in zip(lengths.initial, case.study["cracks"]["initial"], strict=False):
         angle = math.radians(crack["angle_degrees"])
@@ -165,11 +171,6 @@ def crack_paths(case: StudyCase, until: float = math.inf) -> dict[str, np.ndarra
         elif event["kind"] == "propagate" and event["crack"] in paths:
             paths[event["crack"]].append((event["new_x"], event["new_y"]))
     return {name: np.array(points) for name, points in paths.items()}
-
-
-def _events(folder: pathlib.Path) -> list[dict]:
-    path = folder / "events.csv"
-    return read_csv(path) if path.exists() else []
 
 
 def _initial_length_history(case: StudyCase) -> tuple[np.ndarray, np.ndarray]:
@@ -391,9 +392,10 @@ def _bead_outline(ax, study: dict) -> None:
 
 
 def _draw_cracks(ax, case: StudyCase, until: float = math.inf, colour="C3") -> None:
+    initial = read_crack_lengths(case.folder).initial
     for name, path in crack_paths(case, until).items():
         ax.plot(path[:, 0], path[:, 1], color=colour, lw=1.2)
-        if name not in read_crack_lengths(case.folder).initial:
+        if name not in initial:
             ax.plot(*path[0], "o", color=colour, ms=3)
 
 

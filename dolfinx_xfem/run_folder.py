@@ -30,7 +30,7 @@ import socket
 import sys
 import tempfile
 
-__all__ = ["OUTCOMES", "RESULT_PATTERNS", "RunFolder", "RunFolderError"]
+__all__ = ["OUTCOMES", "RESULT_PATTERNS", "RunFolder", "RunFolderError", "read_outcome"]
 
 logger = logging.getLogger(__name__)
 
@@ -168,6 +168,17 @@ def _read_record(directory: pathlib.Path) -> dict:
     if not isinstance(record, dict) or not isinstance(record.get("segments"), list):
         raise RunFolderError(f"{path} is not a provenance record of dolfinx-xfem (no segments)")
     return record
+
+
+def read_outcome(directory: str | pathlib.Path) -> str | None:
+    """The outcome recorded in the provenance of the run in ``directory``; None: no record.
+
+    ``running`` is the outcome of a run killed without a word.
+    """
+    try:
+        return _read_record(pathlib.Path(directory)).get("outcome")
+    except (RunFolderError, OSError):
+        return None
 
 
 @dataclasses.dataclass

@@ -49,6 +49,7 @@ from __future__ import annotations
 from dolfinx_xfem.bead import bead_study_from_table, bead_study_to_toml
 from dolfinx_xfem.bead_results import OBSERVABLE_UNITS, run_observables
 from dolfinx_xfem.parameters import read_toml
+from dolfinx_xfem.run_folder import read_outcome
 
 import concurrent.futures
 import copy
@@ -304,10 +305,7 @@ def _launcher(ranks: int) -> list[str]:
 
 def _outcome(folder: pathlib.Path) -> str:
     """The run's outcome as its provenance records it; ``pending`` if it has none."""
-    try:
-        return json.loads((folder / "provenance.json").read_text(encoding="utf-8"))["outcome"]
-    except (OSError, ValueError, KeyError):
-        return "pending"
+    return read_outcome(folder) or "pending"
 
 
 class _CaseLock:

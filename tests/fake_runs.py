@@ -21,7 +21,7 @@ def fake_run(folder, study, *, onset=None, growth=0.0, sites=(), end_time=6.0,
     folder.mkdir(parents=True)
     (folder / "case.toml").write_text(bead_study_to_toml(study))
     (folder / "study.toml").write_text(bead_study_to_toml(study))
-    (folder / "provenance.json").write_text(json.dumps({"outcome": outcome}))
+    (folder / "provenance.json").write_text(json.dumps({"outcome": outcome, "segments": []}))
     times = np.linspace(0, end_time, 13)
     _write(folder / "history.csv",
            ["time [s]", "swelling_area [mm²]", "fluid_uptake [mm²]",
