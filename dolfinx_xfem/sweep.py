@@ -402,7 +402,8 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
             status[key] = "busy"
             continue
         todo.append((key, command))
-    summaries = [_Summary(sweep) for sweep in sweeps]
+    results = _CaseResults()
+    summaries = [_Summary(sweep, results) for sweep in sweeps]
     for summary in summaries:
         summary.write(status)
     count = workers if workers is not None else sweeps[0].workers
@@ -428,6 +429,7 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
                     status[key] = "busy"
                     continue
                 status[key] = _finish(jobs[key].folder, record)
+                results.forget(jobs[key].folder)
                 for summary in summaries:
                     summary.write(status)
                 waiting = [f for f in futures if not f.done()]
@@ -440,6 +442,7 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
         for key, s in status.items():
             if s == "queued":
                 status[key] = _outcome(jobs[key].folder)
+                results.forget(jobs[key].folder)
         for summary in summaries:
             summary.write(status)
         raise
@@ -526,11 +529,33 @@ def _as_completed(futures, scheduler):
     return as_completed(list(futures))
 
 
+class _CaseResults:
+    """Each finished case's ``case.json`` and observables, read once for all the summaries."""
+
+    def __init__(self):
+        self._read: dict[pathlib.Path, tuple[dict, dict]] = {}
+
+    def get(self, folder: pathlib.Path) -> tuple[dict, dict]:
+        """(the sweep's record of the case, :func:`run_observables` or {} without a history)."""
+        folder = folder.resolve()
+        if folder not in self._read:
+            try:
+                observed = run_observables(folder)
+            except (OSError, ValueError, KeyError):  # the run made no history
+                observed = {}
+            self._read[folder] = _read_json(folder / RECORD_FILE), observed
+        return self._read[folder]
+
+    def forget(self, folder: pathlib.Path) -> None:
+        """The case has run again: read it anew."""
+        self._read.pop(folder.resolve(), None)
+
+
 class _Summary:
     """A sweep's summary: a row per finished case, rewritten (atomically) as each finishes."""
 
-    def __init__(self, sweep: Sweep):
-        self.sweep = sweep
+    def __init__(self, sweep: Sweep, results: _CaseResults):
+        self.sweep, self.results = sweep, results
         self.path = sweep.summary_path
 
     def write(self, status: dict) -> None:
@@ -542,11 +567,7 @@ class _Summary:
             folder = self.sweep.folder(case)
             if status[_key(folder)] not in ("completed", "failed", "interrupted"):
                 continue
-            record = _read_json(folder / RECORD_FILE)
-            try:
-                observed = run_observables(folder)
-            except (OSError, ValueError, KeyError):  # the run made no history
-                observed = {}
+            record, observed = self.results.get(folder)
             rows.append([case.name, status[_key(folder)], record.get("exit_code", ""),
                          _number(record.get("seconds", "")),
                          _number(record.get("peak_memory", "")),
