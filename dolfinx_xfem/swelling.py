@@ -720,7 +720,7 @@ class SwellingProblem:
         self.dt.value = dt
         if guess == "accepted":
             self.w.x.array[:] = self.w_n.x.array
-        start = self.w.x.array.copy()
+        start = self.w.x.array.copy() if self.fallback_linesearch is not None else None
         result = self._newton(dt)
         linesearch = self.snes.getLineSearch()
         first = linesearch.getType()
