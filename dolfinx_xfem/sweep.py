@@ -35,7 +35,11 @@ finishes: its status, parameters and the observables of
 
 Sweeps may share a directory: a case of the same name and study in several of them is one
 folder, run once (``dolfinx-xfem sweep studies/paper/*.toml`` runs the paper's baseline once
-for all its studies).
+for all its studies). Sweeps run together share cases across folders too: a case whose study
+is that of an earlier case (another name, or another sweep's directory) runs once, and its
+folder is a symbolic link to the earlier case's (``dolfinx-xfem sweep studies/paper/*.toml
+studies/design_map/*.toml`` runs the paper's cases that lie on the design map's grid once).
+A folder that exists already keeps its own results.
 
 Run the sweep again to resume it: a finished case is skipped (a failed one too, unless
 ``retry_failed``: then it resumes from its last checkpoint, e.g. after a fix), an interrupted
@@ -364,7 +368,9 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
     """Run (or resume) the cases of one or several sweeps; their summaries grow as they finish.
 
     Sweeps may share a directory: a case of the same folder and study in two of them runs once
-    (the paper's baseline is a case of several of its studies).
+    (the paper's baseline is a case of several of its studies). A case of the same study as an
+    earlier one, in a folder that does not exist yet, runs once too: its folder becomes a link
+    to the earlier case's.
 
     Args:
         sweeps: from :func:`load_sweep`.
@@ -385,9 +391,11 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
             holds another study than its case (nothing is run then).
     """
     sweeps = [sweeps] if isinstance(sweeps, Sweep) else list(sweeps)
-    jobs = _jobs(sweeps)
+    jobs, links = _jobs(sweeps)
     for job in jobs.values():
         _prepare(job)
+    for folder, target in links.items():
+        _link(folder, target)
     status = {key: _outcome(job.folder) for key, job in jobs.items()}
     todo = []
     for key, job in jobs.items():
@@ -466,18 +474,37 @@ def _key(folder: pathlib.Path) -> str:
     return os.path.relpath(folder.resolve())
 
 
-def _jobs(sweeps: list[Sweep]) -> dict[str, _Job]:
-    """The cases of all sweeps by folder (:func:`_key`), once each."""
+def _jobs(sweeps: list[Sweep]) -> tuple[dict[str, _Job], dict[pathlib.Path, pathlib.Path]]:
+    """The cases of all sweeps by folder (:func:`_key`), once each, and the links.
+
+    A case whose study (and ranks) is an earlier case's, in a folder that does not exist yet,
+    is that case: the second of the pair is its folder → the earlier case's folder.
+    """
     jobs: dict[str, _Job] = {}
+    links: dict[pathlib.Path, pathlib.Path] = {}
+    by_study: dict[tuple[str, int], _Job] = {}
     for sweep in sweeps:
         for case in sweep.cases:
             job = _Job(sweep.folder(case), case, sweep.ranks, sweep.path)
             key = _key(job.folder)
+            same = by_study.setdefault((case.study_text, sweep.ranks), job)
+            if (key not in jobs and not os.path.lexists(job.folder)
+                    and _key(same.folder) != key):
+                links[job.folder] = same.folder
+                continue
             other = jobs.setdefault(key, job)
             if (other.case.study_text, other.ranks) != (case.study_text, sweep.ranks):
                 raise ValueError(f"{job.sweep} and {other.sweep} give the folder {key} different "
                                  f"studies or ranks: name one of the cases differently")
-    return jobs
+    return jobs, links
+
+
+def _link(folder: pathlib.Path, target: pathlib.Path) -> None:
+    """Make ``folder`` a relative symbolic link to the case folder ``target``."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    os.symlink(os.path.relpath(target.resolve(), folder.parent.resolve()), folder,
+               target_is_directory=True)
+    logger.info("case %s is case %s (the same study): linked", folder, target)
 
 
 def _finish(folder: pathlib.Path, record: dict) -> str:

@@ -291,7 +291,20 @@ name = "baseline"
 name = "weak middle"
 "materials.middle.ultimate_strength" = 0.3
 """, "second.toml")
-    result = _sweep(tmp_path, "first.toml", "second.toml")
+    # a case of another name and directory, but the study of "soft shell": a link to it
+    _write_sweep(tmp_path, """
+[sweep]
+name = "elsewhere"
+base = "base.toml"
+directory = "other"
+
+[[cases]]
+name = "reference"
+
+[grid]
+"materials.shell.shear_modulus" = [2.0]
+""", "elsewhere.toml")
+    result = _sweep(tmp_path, "first.toml", "second.toml", "elsewhere.toml")
     assert result.returncode == 0, result.stderr
     assert "3 cases, 3 to run" in result.stderr
     first, second = (_summary(tmp_path / "results" / f"{n}.summary.csv")
@@ -300,6 +313,13 @@ name = "weak middle"
     assert [r["case"] for r in second] == ["baseline", "weak_middle"]
     assert first[0]["fluid_uptake [mm²]"] == second[0]["fluid_uptake [mm²]"]
     assert len(_provenance(tmp_path / "results" / "baseline")["segments"]) == 1
+    link = tmp_path / "other" / "reference,shear_modulus=2"
+    assert link.is_symlink() and link.resolve() == (tmp_path / "results" / "soft_shell").resolve()
+    elsewhere = _summary(tmp_path / "other" / "elsewhere.summary.csv")
+    assert [r["case"] for r in elsewhere] == ["reference,shear_modulus=2"]
+    assert elsewhere[0]["fluid_uptake [mm²]"] == first[1]["fluid_uptake [mm²]"] != ""
+    again = _sweep(tmp_path, "elsewhere.toml", "first.toml")
+    assert again.returncode == 0 and "2 cases, 0 to run" in again.stderr, again.stderr
     # the same name for another study is refused, before anything runs
     _write_sweep(tmp_path, """
 [sweep]
