@@ -24,7 +24,8 @@ __all__ = ["OBSERVABLE_UNITS", "CrackLengths", "NucleationSite", "read_crack_len
 
 OBSERVABLE_UNITS = {
     "outcome": "", "end_time": "s", "steps": "-", "fluid_uptake": "mm²", "radius_gain": "mm",
-    "propagation_onset": "s", "initial_crack_length": "mm", "initial_crack_growth": "mm",
+    "propagation_onset": "s", "initial_crack_arrest": "s", "initial_crack_length": "mm",
+    "initial_crack_growth": "mm",
     "total_crack_length": "mm", "cracks": "-", "nucleations": "-", "first_nucleation": "s",
     "nucleation_sites": "degrees@s", "max_middle_hoop_effective_stress": "MPa",
     "max_shell_hoop_effective_stress": "MPa"}
@@ -88,6 +89,8 @@ def run_observables(folder: str | pathlib.Path) -> dict:
     * ``fluid_uptake``: the fluid taken up by the end; ``radius_gain``: the radius of the disk
       of the swollen area (∫ J dΩ₀) less the bead's radius R;
     * ``propagation_onset``: the first time an initial crack propagates (NaN: never);
+      ``initial_crack_arrest``: the first time an initial crack's tip is stopped (by a material
+      no crack may enter, or near another crack; NaN: never);
       ``initial_crack_length``: the initial cracks' length at the end, ``initial_crack_growth``
       its change; ``total_crack_length`` and ``cracks``: of all cracks at the end;
     * ``nucleations``, ``first_nucleation`` (NaN: none) and ``nucleation_sites``: each site
@@ -108,8 +111,10 @@ def run_observables(folder: str | pathlib.Path) -> dict:
     last = history[-1]
     cracks = read_crack_lengths(folder)
     events = read_events(folder)
-    onsets = [e["time"] for e in events
-              if e["kind"] == "propagate" and e["crack"] in cracks.initial]
+    def first(kind: str) -> float:
+        times = [e["time"] for e in events if e["kind"] == kind and e["crack"] in cracks.initial]
+        return min(times) if times else math.nan
+
     sites = read_nucleation_sites(folder)
 
     def final(names) -> float:
@@ -128,7 +133,8 @@ def run_observables(folder: str | pathlib.Path) -> dict:
         "steps": len(history) - 1,
         "fluid_uptake": last["fluid_uptake"],
         "radius_gain": math.sqrt(radius**2 + last["swelling_area"] / math.pi) - radius,
-        "propagation_onset": min(onsets) if onsets else math.nan,
+        "propagation_onset": first("propagate"),
+        "initial_crack_arrest": first("arrest"),
         "initial_crack_length": final(cracks.initial),
         "initial_crack_growth": final(cracks.initial) - start(cracks.initial),
         "total_crack_length": final(cracks.lengths),

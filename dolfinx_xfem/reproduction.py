@@ -578,14 +578,15 @@ def _report_text(studies, found: list[Finding], pictures) -> str:
         counts[f.agrees] += 1
     lines += ["", f"{counts[True]} agree, {counts[False]} disagree, {counts[None]} not judged.",
               "", "## The cases", "", "| study | case | outcome | t reached [s] | onset [s] | "
-              "initial crack growth [mm] | nucleations | sites (degrees@s) |",
-              "|---|---|---|---|---|---|---|---|"]
+              "initial crack arrested [s] | initial crack growth [mm] | nucleations | "
+              "sites (degrees@s) |", "|---|---|---|---|---|---|---|---|---|"]
     for stem, cases in studies.items():
         for c in cases:
             o = c.observables or {}
             lines.append(f"| {stem} | {c.name} | {o.get('outcome', 'not run')} | "
                          f"{_format(o.get('end_time', math.nan))} | "
                          f"{_format(o.get('propagation_onset', math.nan))} | "
+                         f"{_format(o.get('initial_crack_arrest', math.nan))} | "
                          f"{_format(o.get('initial_crack_growth', math.nan))} | "
                          f"{o.get('nucleations', '—')} | {o.get('nucleation_sites', '') or '—'} |")
     lines += ["", "## Figures", ""]

@@ -15,9 +15,9 @@ def _write(path, header, rows):
 
 
 def fake_run(folder, study, *, onset=None, growth=0.0, sites=(), end_time=6.0,
-             outcome="completed", middle=0.2, area=0.05):
-    """A run folder: the initial crack grows by ``growth`` at ``onset``, cracks nucleate at
-    ``sites`` ((angle, time) pairs)."""
+             outcome="completed", middle=0.2, area=0.05, arrest=None):
+    """A run folder: the initial crack grows by ``growth`` at ``onset`` (and its tip is stopped
+    at ``arrest``), cracks nucleate at ``sites`` ((angle, time) pairs)."""
     folder.mkdir(parents=True)
     (folder / "case.toml").write_text(bead_study_to_toml(study))
     (folder / "study.toml").write_text(bead_study_to_toml(study))
@@ -35,6 +35,9 @@ def fake_run(folder, study, *, onset=None, growth=0.0, sites=(), end_time=6.0,
                        (tip - growth) * math.cos(angle), (tip - growth) * math.sin(angle), 45.0,
                        0.41, 0.4])
         rows.append([onset, "crack 0", 0.05 + growth])
+    if arrest is not None:
+        end = (tip - growth) * math.cos(angle), (tip - growth) * math.sin(angle)
+        events.append([arrest, "crack 0", "arrest", *end, *end, 45.0, 0.5, 0.01])
     for k, (degrees, time) in enumerate(sites, start=1):
         a = math.radians(degrees)
         events.append([time, f"crack {k}", "nucleate", 0.5 * math.cos(a), 0.5 * math.sin(a),

@@ -7,6 +7,7 @@ fails; the report must say which.
 
 import dolfinx_xfem  # noqa: F401
 from dolfinx_xfem.bead import BeadCrack, BeadCracks, BeadStudy, bead_study_to_toml
+from dolfinx_xfem.bead_results import run_observables
 from dolfinx_xfem.reproduction import crack_paths, findings, read_study, write_report
 
 import dataclasses
@@ -129,6 +130,20 @@ def test_crack_paths_follow_the_events(tmp_path):
     assert list(crack_paths(case, until=4.2)) == ["crack 0"]
     found = findings({"fig8_cascade": [case]})
     assert found[0].agrees is True  # propagation (4.0 s) before nucleation (4.5 s)
+
+
+def test_the_observables_of_a_run(tmp_path):
+    fake_run(tmp_path / "run", BASE, onset=4.0, growth=0.02, arrest=4.25,
+             sites=[(-90.0, 4.5), (30.0, 4.75)])
+    observed = run_observables(tmp_path / "run")
+    assert observed["propagation_onset"] == 4.0 and observed["initial_crack_arrest"] == 4.25
+    assert observed["initial_crack_growth"] == pytest.approx(0.02, rel=1e-12)
+    assert observed["total_crack_length"] == pytest.approx(0.05 + 0.02 + 2 * 0.01, rel=1e-12)
+    assert (observed["nucleations"], observed["first_nucleation"]) == (2, 4.5)
+    assert observed["nucleation_sites"] == "-90.0@4.5 30.0@4.75"
+    fake_run(tmp_path / "intact", BASE)
+    observed = run_observables(tmp_path / "intact")
+    assert np.isnan(observed["propagation_onset"]) and np.isnan(observed["initial_crack_arrest"])
 
 
 def test_the_report_command_writes_the_report_and_its_figures(tmp_path):
