@@ -55,12 +55,20 @@ class DesignPoint:
     """All cracks' length at the end less the initial crack's length at the start [mm]."""
     end_time: float
     """How far the fracture run got [s]."""
-    finished: bool
-    """Whether the fracture run reached its end time."""
+    outcome: str
+    """The fracture run's: ``completed`` (it reached its end time), ``failed`` (it stopped
+    early), or ``not run`` (not yet, or still running: its numbers are NaN)."""
+
+    @property
+    def finished(self) -> bool:
+        """Whether the fracture run reached its end time."""
+        return self.outcome == "completed"
 
     @property
     def cracked(self) -> bool | None:
-        """Whether any crack grew or nucleated (None: not known, the run stopped early)."""
+        """Whether any crack grew or nucleated (None: not known: stopped early, or not run)."""
+        if self.outcome == "not run":
+            return None
         if not (math.isnan(self.onset) and self.nucleations == 0):
             return True
         return False if self.finished else None
@@ -78,7 +86,8 @@ def design_points(swelling_sweep, fracture_sweep) -> list[DesignPoint]:
         g_shell = study_value(case.study, "materials.shell.shear_modulus")
         g_middle = study_value(case.study, "materials.middle.shear_modulus")
         intact = swelling.get((g_shell, g_middle))
-        o = case.observables
+        ended = case.observables and case.observables["outcome"] in ("completed", "failed")
+        o = case.observables if ended else None
         initial = o["initial_crack_length"] - o["initial_crack_growth"] if o else math.nan
         points.append(DesignPoint(
             g_shell, study_value(case.study, "materials.shell.ultimate_strength"), g_middle,
@@ -88,7 +97,7 @@ def design_points(swelling_sweep, fracture_sweep) -> list[DesignPoint]:
             o["propagation_onset"] if o else math.nan,
             o["nucleations"] if o else math.nan,
             o["total_crack_length"] - initial if o else math.nan,
-            o["end_time"] if o else math.nan, case.finished))
+            o["end_time"] if o else math.nan, o["outcome"] if o else "not run"))
     return points
 
 
@@ -105,6 +114,18 @@ def _write_csv(points: list[DesignPoint], path: pathlib.Path) -> None:
 def _edges(values: np.ndarray) -> np.ndarray:
     middle = (values[1:] + values[:-1]) / 2
     return np.concatenate([[2 * values[0] - middle[0]], middle, [2 * values[-1] - middle[-1]]])
+
+
+def _shared_scale(values: list[float], low: float | None):
+    """One colour scale for a measure in every column, from ``low`` (None: the least) up."""
+    from matplotlib.colors import Normalize
+
+    known = [v for v in values if not math.isnan(v)]
+    if not known:
+        return Normalize(0.0, 1.0)
+    bottom = min(known) if low is None else low
+    top = max(known)
+    return Normalize(bottom, top if top > bottom else bottom + 1.0)
 
 
 def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
@@ -127,9 +148,9 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
     middles = sorted({p.middle_modulus for p in points})
     by = {(p.shell_modulus, p.shell_strength, p.middle_modulus): p for p in points}
     end = max((p.end_time for p in points if not math.isnan(p.end_time)), default=math.nan)
-    measures = [("onset of propagation [s]", lambda p: p.onset, "viridis"),
-                ("nucleated cracks", lambda p: p.nucleations, "magma_r"),
-                ("crack growth [mm]", lambda p: p.crack_growth, "magma_r")]
+    measures = [("onset of propagation [s]", lambda p: p.onset, "viridis", None),
+                ("nucleated cracks", lambda p: p.nucleations, "magma_r", 0.0),
+                ("crack growth [mm]", lambda p: p.crack_growth, "magma_r", 0.0)]
     figure, axes = plt.subplots(len(measures) + 1, len(middles), squeeze=False,
                                 figsize=(3.6 * len(middles), 2.9 * (len(measures) + 1)))
     for column, g_middle in enumerate(middles):
@@ -141,12 +162,13 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
         top.set_xlabel("G_shell [MPa]")
         top.set_ylabel("intact radius gain [µm]")
         top.grid(alpha=0.3)
-        for row, (label, get, cmap) in enumerate(measures, start=1):
+        for row, (label, get, cmap, low) in enumerate(measures, start=1):
             ax = axes[row, column]
             grid = np.array([[get(by[(g, t, g_middle)]) if (g, t, g_middle) in by else math.nan
                               for g in shells] for t in strengths], dtype=float)
             image = ax.pcolormesh(_edges(shells), _edges(strengths), grid, cmap=cmap,
-                                  shading="flat")
+                                  shading="flat", norm=_shared_scale([get(p) for p in points],
+                                                                     low))
             figure.colorbar(image, ax=ax, label=label)
             for i, t in enumerate(strengths):
                 for j, g in enumerate(shells):
@@ -158,7 +180,7 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
                                                    np.diff(_edges(shells))[j],
                                                    np.diff(_edges(strengths))[i], fill=False,
                                                    ec="C2", lw=2.5))
-                    if p.cracked is None:
+                    if p.outcome == "failed" and p.cracked is None:
                         ax.text(g, t, "?", ha="center", va="center", fontsize=8)
                     if (g, t, g_middle) in PAPER_DESIGNS:
                         ax.plot(g, t, "k.", ms=6)
@@ -168,7 +190,8 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
             ax.set_yticks(strengths)
     figure.suptitle(f"Swelling capacity against fracture (to t = {end:.3g} s)\ngreen: the intact "
                     f"bead gains ≥ {1e3 * min_radius_gain:g} µm in radius and no crack grows;\n"
-                    f"dots: the paper's cases; ?: the run stopped early", fontsize=9)
+                    f"dots: the paper's cases; ?: the run stopped early; blank: not run",
+                    fontsize=9)
     figure.tight_layout()
     figure.savefig(output / "design_map.png", dpi=130)
     plt.close(figure)
@@ -177,6 +200,8 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
     markers = dict(zip(middles, "os^Dv", strict=False))
     colour = plt.get_cmap("viridis")
     for p in points:
+        if p.outcome == "not run":
+            continue
         shade = colour((p.shell_strength - strengths[0]) / max(np.ptp(strengths), 1e-12))
         ax.plot(1e3 * p.radius_gain, p.crack_growth, markers[p.middle_modulus], color=shade,
                 mfc=shade if p.cracked is not None else "none", ms=6)
