@@ -486,6 +486,9 @@ def _jobs(sweeps: list[Sweep]) -> tuple[dict[str, _Job], dict[pathlib.Path, path
     for sweep in sweeps:
         for case in sweep.cases:
             job = _Job(sweep.folder(case), case, sweep.ranks, sweep.path)
+            if job.folder.is_symlink() and not job.folder.exists():
+                raise ValueError(f"{job.folder} is a link to {os.readlink(job.folder)}, which "
+                                 f"does not exist: remove the link to run the case here")
             key = _key(job.folder)
             same = by_study.setdefault((case.study_text, sweep.ranks), job)
             if (key not in jobs and not os.path.lexists(job.folder)

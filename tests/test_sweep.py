@@ -320,6 +320,9 @@ name = "reference"
     assert elsewhere[0]["fluid_uptake [mm²]"] == first[1]["fluid_uptake [mm²]"] != ""
     again = _sweep(tmp_path, "elsewhere.toml", "first.toml")
     assert again.returncode == 0 and "2 cases, 0 to run" in again.stderr, again.stderr
+    (tmp_path / "results" / "soft_shell").rename(tmp_path / "results" / "moved")
+    dangling = _sweep(tmp_path, "elsewhere.toml")
+    assert dangling.returncode == 2 and "does not exist: remove the link" in dangling.stderr
     # the same name for another study is refused, before anything runs
     _write_sweep(tmp_path, """
 [sweep]
