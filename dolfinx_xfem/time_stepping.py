@@ -8,7 +8,10 @@ the step is retried with Δt × ``cutback`` (× the error factor after a too ina
 PETSc error in a step (e.g. a failed MUMPS factorisation) is a failed step.
 
 With crack growth (``crack_growth``), a converged step is checked for growth and nucleation
-before it is accepted; if the cracks change, it is solved again (docs/model.md, "Crack growth").
+before it is accepted; if the cracks change, it is solved again (docs/model.md, "Crack growth"),
+Newton starting from the solution on the old cracks; a re-solve that fails is retried with a
+smaller Δt from that same start, not from the last accepted state (docs/design.md, "Newton
+after growth").
 
 Δt follows the local time error of backward Euler, estimated from the chemical potential:
 e ≈ Δt/(Δt + Δt_prev) · max|μ − μ_pred| / abs(μ₀ − μ_ex), with μ_pred the linear extrapolation of
@@ -199,6 +202,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
     records, attempts, rounds, rejections = [], 0, 0, 0
     tiny = state.tiny_attempts
     resolve = False
+    carried = None  # Newton's start of a re-solve after growth, kept for its retries
     with _progress(stepping.end_time, t, progress, comm) as bar:
         while t < stepping.end_time * (1 - 1e-12):
             dt_try = min(dt, stepping.end_time - t)
@@ -215,7 +219,9 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     f"{dt_try:.3g} s); Newton is struggling there: check snes_max_it and the "
                     "solver options, or try a slower ramp")
             problem.boundary_chemical_potential.value = load(t + dt_try)
-            result = _solve(problem, dt_try, "current" if resolve else "accepted")
+            if resolve:
+                carried = problem.save_state()
+            result = _solve(problem, dt_try, "accepted" if carried is None else "current")
             resolve = False
             attempts += 1
             error = np.nan
@@ -227,7 +233,13 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             factor = _error_factor(error, stepping)
             too_inaccurate = result.accepted and error > 2 * stepping.error_tolerance > 0
             if not result.accepted or too_inaccurate:
-                problem.reject()
+                if carried is None:
+                    problem.reject()
+                else:
+                    # a re-solve after growth failed: its retries start where it started, from
+                    # the solution on the old cracks, not from the last accepted state, in
+                    # which every new segment is closed (docs/design.md, "Newton after growth")
+                    problem.restore_state(carried)
                 rejections += 1
                 if too_inaccurate:
                     why, dt = f"time error {error:.2g} > 2 x {stepping.error_tolerance:g}", (
@@ -263,6 +275,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                                    "accepted, growth is checked again after the next one",
                                    t + dt_try, rounds)
             problem.accept()
+            carried = None
             # No rate across the start (the load switched on: a sudden immersion jumps), the end
             # of the ramp, or a change of the cracks: the next step is estimated by doubling.
             estimator.accept(dt_try, kink=rounds > 0 or t == 0.0 or abs(t + dt_try - hold_time)

@@ -234,3 +234,71 @@ def _mu_after(records, k, load, tau):
         problem.solve_step(r.dt)
         problem.accept()
     return float(problem.mu[0])
+
+
+class _GrowsOnce:
+    """Crack growth that changes the cracks at its first check only, as update_cracks does:
+    the problem's state becomes the solution on the old cracks, carried to the new ones."""
+
+    max_rounds, step_cap = 20, np.inf
+
+    def __init__(self, problem):
+        self.problem, self.calls = problem, 0
+
+    def check(self, time):
+        self.calls += 1
+        if self.calls == 1:
+            self.problem.w = "carried"
+            return True
+        return False
+
+
+@dataclasses.dataclass
+class _GrowthProblem(ScriptedProblem):
+    """Records Newton's starting state; the first solve that starts from the carried state
+    fails."""
+
+    failing_resolves: int = 1
+
+    def __post_init__(self):
+        super().__post_init__()
+        self.w = self.w_n = "accepted"
+        self.starts = []
+
+    def solve_step(self, dt, guess="accepted"):
+        if guess == "accepted":
+            self.w = self.w_n
+        self.starts.append(self.w)
+        result = super().solve_step(dt, guess)
+        if self.w == "carried" and self.failing_resolves > 0:
+            self.failing_resolves -= 1
+            result = dataclasses.replace(result, converged=False, reason="DIVERGED_MAX_IT")
+        self.w = "newton result"
+        return result
+
+    def reject(self):
+        super().reject()
+        self.w = self.w_n
+
+    def save_state(self):
+        return super().save_state(), self.w, self.w_n
+
+    def restore_state(self, state):
+        super().restore_state(state[0])
+        self.w, self.w_n = state[1], state[2]
+
+
+def test_a_failed_resolve_after_growth_is_retried_from_the_solution_on_the_old_cracks():
+    # docs/design.md, "Newton after growth": the last accepted state has every new segment
+    # closed; the retries of a failed re-solve start where the re-solve started
+    problem = _GrowthProblem()
+    growth = _GrowsOnce(problem)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=1.0, max_step=1.0, growth=1.0,
+                               error_tolerance=0.0)
+    records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False,
+                               crack_growth=growth)
+    assert problem.tried[:3] == [1.0, 1.0, 0.5]
+    assert problem.starts[:3] == ["accepted", "carried", "carried"]
+    # once a step is accepted, the next one starts from the accepted state again
+    assert problem.starts[3] == "accepted"
+    assert records[0].dt == 0.5 and records[0].attempts == 3
