@@ -6,6 +6,8 @@
 * beside a crack, with a different constant on each side, the average equals the sum over the
   mesh's cells and the cut's sub-triangles (basix points mapped by numpy, each sub-triangle
   with its own side's value), 1e-12;
+* a repeated average (the weights kept) equals a fresh one, for a new field, new points and
+  new cracks;
 * 1, 2 and 3 ranks agree to 1e-12 (``averaging_script.py`` under mpiexec).
 
 Runs on COMM_WORLD (also under ``mpiexec -n 2``).
@@ -111,6 +113,30 @@ def test_beside_a_crack_each_piece_counts_with_its_own_side():
     print(f"average {values}, direct sum {reference}")
     assert np.all(((reference > minus + 0.1) & (reference < plus - 0.1))[:3])  # both sides
     np.testing.assert_allclose(values, reference, rtol=1e-12, atol=1e-12)
+
+
+def test_a_repeated_average_follows_the_field_the_points_and_the_cracks():
+    """The weights kept from the last call serve only where they are the same."""
+    mesh, space, enrichment = set_up()
+    w = side_values(space, enrichment, 2.0, -1.0)
+    average = xfem.NonlocalAverage(space.split(w)[0][0], space, length=L_A)
+    points = np.array([[0.5, 0.45], [0.31, 0.42], [0.7, 0.47]])
+    average.evaluate(points, enrichment)
+    kept = average._kept[3]
+    w.x.array[:] = side_values(space, enrichment, 5.0, 0.5).x.array  # a new field
+    again = average.evaluate(points, enrichment)
+    assert average._kept[3] is kept
+    fresh = xfem.NonlocalAverage(space.split(w)[0][0], space, length=L_A)
+    np.testing.assert_array_equal(again, fresh.evaluate(points, enrichment))
+    moved = points + [0.0, 0.01]  # other points
+    np.testing.assert_array_equal(average.evaluate(moved, enrichment),
+                                  fresh.evaluate(moved, enrichment))
+    other = xfem.Enrichment(space, xfem.compute_cut(mesh, xfem.Crack([[-0.1, 0.6],
+                                                                      [1.1, 0.4]])))
+    w.x.array[:] = side_values(space, other, 3.0, 1.0).x.array
+    np.testing.assert_array_equal(average.evaluate(points, other),
+                                  xfem.NonlocalAverage(space.split(w)[0][0], space,
+                                                       length=L_A).evaluate(points, other))
 
 
 def test_bad_length_is_refused():

@@ -12,7 +12,10 @@ side's total field, so a crack's two faces are averaged with their own stress.
 
 Each rank sums over its owned cells for all query points (the same points on every rank) and
 one reduction adds the ranks' sums: the result is the same on any number of ranks, up to the
-order of floating-point additions.
+order of floating-point additions. The sums are a sparse matrix of weights (query point ×
+quadrature point within the cut-off) times the values; the matrix is kept while the query
+points and the quadrature points stay the same (a growth check after every step, until the
+cracks change), so that a repeated average only evaluates the field.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import math
 
 import basix
 import numpy as np
+import scipy.sparse
 import ufl
 from scipy.spatial import cKDTree
 
@@ -73,6 +77,7 @@ class NonlocalAverage:
         x_cells = mesh.geometry.x[mesh.geometry.dofmaps[0][:num_owned]][:, :, :2]
         e1, e2 = x_cells[:, 1] - x_cells[:, 0], x_cells[:, 2] - x_cells[:, 0]
         self._cell_det = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        self._kept = None  # (query points, positions, weights, weight matrix) of the last call
 
     def _local_points(self, enrichment: Enrichment | None):
         """(positions (n, 2), weights (n,), values (n, components)) of this rank's owned cells."""
@@ -108,17 +113,29 @@ class NonlocalAverage:
         positions, weights, values = self._local_points(enrichment)
         sums = np.zeros((len(points), values.shape[1] + 1))
         if len(positions) and len(points):
-            tree = cKDTree(positions)
-            for j, near in enumerate(tree.query_ball_point(points, self.cutoff * self.length)):
-                if not near:
-                    continue
-                near = np.asarray(near)
-                r2 = np.sum((positions[near] - points[j]) ** 2, axis=1)
-                g = weights[near] * np.exp(-r2 / (2 * self.length**2))
-                sums[j, :-1] = g @ values[near]
-                sums[j, -1] = g.sum()
+            matrix = self._weight_matrix(points, positions, weights)
+            sums[:, :-1] = matrix @ values
+            sums[:, -1] = np.asarray(matrix.sum(axis=1)).ravel()
         total = np.empty_like(sums)
         self.mesh.comm.Allreduce(sums, total, op=MPI.SUM)
         with np.errstate(invalid="ignore", divide="ignore"):
             average = total[:, :-1] / total[:, -1:]
         return average.reshape(len(points), *self.value_shape)
+
+    def _weight_matrix(self, points: np.ndarray, positions: np.ndarray, weights: np.ndarray):
+        """w_i g(|x − x_i|) of each query point x and quadrature point x_i within the cut-off.
+
+        A CSR matrix, query points × quadrature points; the last call's if the points are the
+        same.
+        """
+        kept = self._kept
+        if (kept is not None and np.array_equal(kept[0], points)
+                and np.array_equal(kept[1], positions) and np.array_equal(kept[2], weights)):
+            return kept[3]
+        pairs = cKDTree(points).sparse_distance_matrix(
+            cKDTree(positions), self.cutoff * self.length, output_type="ndarray")
+        g = weights[pairs["j"]] * np.exp(-pairs["v"] ** 2 / (2 * self.length**2))
+        matrix = scipy.sparse.csr_matrix((g, (pairs["i"], pairs["j"])),
+                                         shape=(len(points), len(positions)))
+        self._kept = (points.copy(), positions.copy(), weights.copy(), matrix)
+        return matrix
