@@ -12,6 +12,7 @@ adios4dolfinx does:
   (e.g. Nédélec) are refused: their cell values depend on the cell's orientation;
 * the cracks' polylines (``/cracks/<k>``) and histories on the crack segments
   (``/histories/<name>``, by the original index of the cell that integrates each segment);
+* per-cell values (``/cells/<name>``, e.g. a marker of cells), by original cell index;
 * small metadata (times, counters, lists) as JSON (attribute ``state`` of the root).
 
 The file is written on rank 0 (h5py, serial HDF5) from data gathered there, to a temporary
@@ -79,6 +80,7 @@ def _mesh_cell_coordinates(mesh) -> np.ndarray:
 def write_checkpoint(path: str | pathlib.Path, mesh, *,
                      functions: Mapping[str, tuple[object, np.ndarray]] | None = None,
                      cracks: Sequence[Crack] = (), histories: Mapping[str, object] | None = None,
+                     cells: Mapping[str, np.ndarray] | None = None,
                      state: Mapping | None = None) -> pathlib.Path:
     """Write a checkpoint (collective); an I/O error on rank 0 is raised on every rank.
 
@@ -89,6 +91,8 @@ def write_checkpoint(path: str | pathlib.Path, mesh, *,
             ``{"state": (w.function_space, w.x.array)}``.
         cracks: the cracks.
         histories: name → :class:`~dolfinx_xfem.xfem.history.InterfaceHistory`.
+        cells: name → an array over the local cells (owned first, then ghosts; only the
+            owned rows are written), e.g. a marker; stored as float64.
         state: JSON-serialisable metadata.
 
     Returns:
@@ -110,10 +114,13 @@ def write_checkpoint(path: str | pathlib.Path, mesh, *,
         data[f"functions/{name}"] = _gather_rows(comm, original, rows, num_cells)
         signatures[name] = V.element.signature
     for name, history in (histories or {}).items():
-        cells = np.asarray(mesh.topology.original_cell_index)[history.enrichment.interface_cells]
-        data[f"histories/{name}/values"] = _gather_rows(comm, cells, history.values, num_cells)
-        data[f"histories/{name}/segments"] = _gather_rows(comm, cells, history.segments,
+        where = np.asarray(mesh.topology.original_cell_index)[history.enrichment.interface_cells]
+        data[f"histories/{name}/values"] = _gather_rows(comm, where, history.values, num_cells)
+        data[f"histories/{name}/segments"] = _gather_rows(comm, where, history.segments,
                                                           num_cells)
+    for name, values in (cells or {}).items():
+        rows = np.asarray(values, dtype=np.float64)[owned]
+        data[f"cells/{name}"] = _gather_rows(comm, original, rows, num_cells)
     with collective_errors(comm):
         if comm.rank == 0:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -145,9 +152,12 @@ class Checkpoint:
         with collective_errors(comm):
             if comm.rank == 0:
                 header = self._read_header()
-        self.state, self._signatures, crack_data, self.num_cells = comm.bcast(header, root=0)
+        self.state, self._signatures, crack_data, self.num_cells, cell_data = comm.bcast(
+            header, root=0)
         self.cracks = [Crack(points, name=name, tag=tag) for points, name, tag in crack_data]
         """The cracks, as written."""
+        self.cell_data: list[str] = cell_data
+        """The names of the per-cell values written (``/cells/<name>``)."""
 
     def _read_header(self):
         import h5py
@@ -163,9 +173,10 @@ class Checkpoint:
                 group = f.get("cracks", {})
                 cracks = [(group[k][()], str(group[k].attrs["name"]), int(group[k].attrs["tag"]))
                           for k in sorted(group, key=int)]
+                cell_data = sorted(f.get("cells", {}))
         except OSError as err:
             raise CheckpointError(f"{self.path}: cannot read the checkpoint ({err})") from err
-        return state, signatures, cracks, num_cells
+        return state, signatures, cracks, num_cells, cell_data
 
     def _rows(self, key: str, keys: np.ndarray):
         """The rows of dataset ``key`` at ``keys`` on every rank (collective)."""
@@ -215,6 +226,15 @@ class Checkpoint:
         original = np.asarray(V.mesh.topology.original_cell_index)[cells]
         rows = self._rows(f"functions/{name}", original)
         values[node_dofs(V, V.dofmap.list[cells])] = rows
+
+    def read_cells(self, name: str, mesh) -> np.ndarray:
+        """The per-cell values ``name`` of every local cell (owned and ghost), as float64.
+
+        Raises:
+            CheckpointError: if the checkpoint has no such values.
+        """
+        original = np.asarray(mesh.topology.original_cell_index)[_local_cells(mesh)]
+        return self._rows(f"cells/{name}", original)
 
     def read_history(self, name: str, history) -> None:
         """Set an :class:`~dolfinx_xfem.xfem.history.InterfaceHistory`'s values (collective).
