@@ -26,11 +26,13 @@ from dolfinx_xfem.xfem.forms import CompiledForm, compile_form, create_form
 from dolfinx_xfem.xfem.layout import CompressedLayout
 from dolfinx_xfem.xfem.matrices import covers, create_matrix, reserve_cells
 from dolfinx_xfem.xfem.newton import JacobianReuse
+from dolfinx_xfem.xfem.parallel import collective_errors
 
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import ufl
+from mpi4py import MPI
 from petsc4py import PETSc
 
 dolfinx = import_dolfinx()
@@ -59,6 +61,11 @@ class NonlinearProblem:
     Attributes:
         bcs: the crack state's Dirichlet conditions, the user's and the enrichment's.
         layout: the unknowns SNES solves for; ``x``, ``b`` and ``A`` are numbered by it.
+        layout_cells: the marker of the local cells (owned and ghost) that the layout and the
+            matrix were made for: the XFEM cells of the crack state that needed a new layout
+            and ``reserve_layers`` layers around them. Later crack states inside them keep
+            it, so it depends on the sequence of crack states, not on the current one alone;
+            :meth:`use_layout` restores it (a restart).
 
     Timed as ``~XFEM: assemble residual`` and ``~XFEM: assemble Jacobian`` (the SNES
     callbacks), ``~XFEM: update problem`` (:meth:`update`), and, inside, the cut-cell
@@ -137,13 +144,49 @@ class NonlinearProblem:
             self._new_layout(enrichment)
         self._assembly_bcs = self._user_bcs + self.layout.held_bcs(enrichment)
 
-    def _new_layout(self, enrichment: Enrichment) -> None:
-        """New unknowns, vectors and matrix for the cells around ``enrichment``'s cracks."""
+    @property
+    def layout_cells(self) -> np.ndarray:
+        """The cells the layout and the matrix were made for (see the class's attributes)."""
+        return self._full_cells
+
+    def use_layout(self, cells: np.ndarray) -> None:
+        """Solve the current crack state on the layout and matrix made for ``cells``.
+
+        The layout (the unknowns, their numbering, the matrix's pattern) decides the direct
+        solver's ordering and so its round-off: a run resumed from a checkpoint repeats the
+        one that wrote it to the last bit only on its layout (:attr:`layout_cells`), which a
+        problem moved to the checkpoint's cracks does not have when the writer kept a layout
+        made for earlier cracks.
+
+        Args:
+            cells: a marker over the local cells (owned and ghost), the :attr:`layout_cells`
+                of the problem to repeat; it must cover the current XFEM cells.
+
+        Raises:
+            ValueError: if the cells do not cover the current crack state.
+        """
+        cells = np.asarray(cells, dtype=bool)
+        comm = self.u.function_space.mesh.comm
+        with collective_errors(comm):
+            if cells.shape != self._full_cells.shape:
+                raise ValueError(f"use_layout: a marker of {cells.shape} cells, the mesh has "
+                                 f"{self._full_cells.shape} local cells")
+        if not covers(cells, self.enrichment):
+            raise ValueError("use_layout: the cells do not cover the current XFEM cells")
+        if comm.allreduce(bool(np.array_equal(cells, self._full_cells)), op=MPI.LAND):
+            return
+        # Every active dof is on a node of an XFEM cell, so the new layout serves this state.
+        self._new_layout(self.enrichment, cells)
+        self._assembly_bcs = self._user_bcs + self.layout.held_bcs(self.enrichment)
+
+    def _new_layout(self, enrichment: Enrichment, cells: np.ndarray | None = None) -> None:
+        """New unknowns, vectors and matrix for ``cells``, by default those around the cracks."""
         resized = self.layout is not None
         for obj in (self.A, self.x, self.b):
             if obj is not None:
                 obj.destroy()
-        self._full_cells = reserve_cells(enrichment, self.reserve_layers)
+        self._full_cells = (reserve_cells(enrichment, self.reserve_layers) if cells is None
+                            else cells)
         self.layout = CompressedLayout(enrichment,
                                        self._full_cells if self.reserve_layers > 0 else None)
         self.A = create_matrix(enrichment, self._full_cells, self.layout)
