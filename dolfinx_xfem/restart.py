@@ -5,6 +5,10 @@ needs to continue exactly as if it had not stopped:
 
 * the last accepted state w (u, μ, their enriched copies and μ_d) and the fluid taken up;
 * the cracks' polylines and κ, the largest opening at the cracks' Gauss points (eq. 14);
+* the cells the solver's layout was made for (``layout_cells`` of
+  :class:`~dolfinx_xfem.xfem.NonlinearProblem`): a layout is kept while the cracks grow
+  inside it, so it may be that of earlier cracks, and the direct solver's round-off depends
+  on it;
 * the time loop's :class:`~dolfinx_xfem.time_stepping.LoopState`: t, the next Δt, the number
   of steps, the rate dμ/dt and Δt of the last step (the time-error predictor), the stagnation
   count;
@@ -22,6 +26,7 @@ from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.time_stepping import LoopState
 
+import logging
 import pathlib
 
 import numpy as np
@@ -30,6 +35,11 @@ dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
 __all__ = ["read_run_checkpoint", "write_run_checkpoint"]
+
+logger = logging.getLogger(__name__)
+
+LAYOUT = "solver_layout"
+"""The per-cell values of the checkpoint that mark the solver layout's cells."""
 
 
 def write_run_checkpoint(path: str | pathlib.Path, problem, loop: LoopState, growth=None,
@@ -65,7 +75,7 @@ def write_run_checkpoint(path: str | pathlib.Path, problem, loop: LoopState, gro
         path, problem.mesh, functions=functions,
         cracks=problem.cut.cracks if cracked else (),
         histories={"largest_opening": problem.opening_history} if cracked else None,
-        state=state)
+        cells={LAYOUT: problem.problem.layout_cells} if cracked else None, state=state)
 
 
 def read_run_checkpoint(path: str | pathlib.Path, problem, growth=None) -> tuple[LoopState,
@@ -93,6 +103,14 @@ def read_run_checkpoint(path: str | pathlib.Path, problem, growth=None) -> tuple
                                    "; restart with the study that wrote it")
     if cracked and not _same_cracks(checkpoint.cracks, problem.cut.cracks):
         problem.update_cracks(checkpoint.cracks)
+    if cracked and LAYOUT in checkpoint.cell_data:
+        # The writer's layout, which may have been made for earlier cracks: the same unknowns
+        # and matrix, so the same round-off as the run that wrote it.
+        problem.problem.use_layout(checkpoint.read_cells(LAYOUT, problem.mesh) != 0.0)
+    elif cracked:
+        logger.warning("%s has no solver layout (written before they were stored): the "
+                       "resumed run solves on the layout of the checkpoint's cracks, and may "
+                       "differ from the uninterrupted one by round-off", path)
     W = problem.W
     checkpoint.read_array("state", W, problem.w_n.x.array)
     problem.w_n.x.scatter_forward()
