@@ -24,6 +24,7 @@ numbers the column is computed from:
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 
@@ -136,6 +137,35 @@ def test_killed_growing_run_resumes_to_the_uninterrupted_result(tmp_path, resume
     numbers_killed = [[float(v) for i, v in enumerate(e) if i not in (1, 2)]
                       for e in events_killed]
     assert np.allclose(numbers, numbers_killed, rtol=tolerance, atol=0.0)
+
+
+@pytest.mark.mpi
+def test_a_resumed_run_solves_on_the_layout_of_the_uninterrupted_one(tmp_path):
+    """The solver's layout of the checkpoint's step was made for earlier cracks: resumed on it.
+
+    The layout (the unknowns, hence the matrix and the direct solver's ordering and round-off)
+    is kept while the cracks grow inside it, so at the checkpoint (step 80, t = 4.17 s) it is
+    that of the nucleation at 3.9 s, and the cracks have grown twice since; a problem moved to
+    the checkpoint's cracks makes another (measured: 76 and 88 cells, 11637 and 11709
+    unknowns), and a resume on it differed from step 80 on (1e-11 of the state, a Newton
+    iteration more in one step). The run is copied at step 82 (as a kill would leave it) and
+    goes on to 4.19 s. A checkpoint without the layout (written before layouts were stored)
+    still resumes, on the layout of its cracks, with a warning.
+    """
+    whole, killed, old = tmp_path / "whole", tmp_path / "killed", tmp_path / "old"
+    run_json("resume_script.py", 1, "run", "regrowing", str(whole), "82", str(killed))
+    assert len(_history(killed)[1]) == 84
+    layout = run_json("resume_script.py", 1, "layout", str(killed))
+    assert not layout["same"], layout  # else this case would not test the layout
+    shutil.copytree(killed, old)
+    run_json("resume_script.py", 1, "resume", str(killed))
+    _assert_same_run(whole, killed, exact=True)
+    with h5py.File(old / "checkpoint.h5", "r+") as f:
+        del f["cells"]
+    result = _run(1, "resume", str(old))
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "has no solver layout" in result.stderr
+    _assert_same_run(whole, old, exact=False, tolerance=GROWING_ACROSS_PARTITIONS)
 
 
 def test_a_checkpoint_of_another_mesh_is_refused(tmp_path):
