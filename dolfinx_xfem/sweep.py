@@ -416,7 +416,8 @@ def run_sweep(sweeps: Sweep | list[Sweep], *, workers: int | None = None,
         summary.write(status)
     count = workers if workers is not None else sweeps[0].workers
     count = count or max(1, (os.cpu_count() or 1) // max(job.ranks for job in jobs.values()))
-    done = sum(s in ("completed", "failed") for s in status.values())
+    taken = {key for key, _ in todo}  # a failed case taken on again is not done
+    done = sum(s in ("completed", "failed") and key not in taken for key, s in status.items())
     bar = _Progress(len(jobs), done, progress and bool(todo))
     logger.info("%s: %d cases, %d to run (%s)",
                 f"sweep {sweeps[0].name}" if len(sweeps) == 1 else f"{len(sweeps)} sweeps",

@@ -197,6 +197,7 @@ name = "fine"
     assert again.returncode == 1 and "0 to run" in again.stderr
     retried = _sweep(tmp_path, "sweep.toml", "--retry-failed")
     assert retried.returncode == 1 and "1 to run" in retried.stderr
+    assert "[2/2] results/fails: failed" in retried.stderr  # counted once, when it ends again
 
 
 BAD_SWEEPS = {
