@@ -610,7 +610,9 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
             writers += [profiles, lengths]
             files += [profiles.path, lengths.path]
         if growth is not None:
-            events = CrackEventWriter(out / "events.csv", comm, until=until)
+            # on resume the checkpoint's events stamped after it are written again
+            events = CrackEventWriter(out / "events.csv", comm, until=until,
+                                      restored=growth.events if resume else ())
             growth.event_listeners.append(events)
             files.append(events.path)
         if not resume:

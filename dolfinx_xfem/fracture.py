@@ -27,6 +27,7 @@ import dataclasses
 import logging
 import math
 import pathlib
+from collections.abc import Sequence
 
 import numpy as np
 import ufl
@@ -174,14 +175,31 @@ class CrackEventWriter:
     Columns: time [s], crack, kind (propagate / nucleate / arrest), x, y (where the criterion
     was evaluated), new_x, new_y (the tip after the event), angle (polar angle of x, y
     [degrees]), traction t* and strength τ_ult [MPa].
+
+    Args:
+        path: the file.
+        comm: the communicator (rank 0 writes).
+        until: a resumed run's checkpoint time: the file is cut back to it.
+        restored: with ``until``, the events the checkpoint holds (``GelCrackGrowth.events``):
+            those stamped after ``until`` are written again. An event carries the time of the
+            attempt that found it, and the cracks of a re-solve that fails are kept while Δt
+            is cut back, so a checkpoint at ``until`` can hold segments of events stamped
+            later (measured: the paper bead at τ_ult = 0.3 MPa, 13 of 49 propagations were
+            stamped after its checkpoint and were lost from the file on resume).
     """
 
-    def __init__(self, path: pathlib.Path, comm, until: float | None = None):
+    def __init__(self, path: pathlib.Path, comm, until: float | None = None,
+                 restored: Sequence[tuple[float, xfem.CrackEvent]] = ()):
         self.path = pathlib.Path(path)
         self._csv = CsvRows(self.path, comm, [
             "time [s]", "crack", "kind", "x [mm]", "y [mm]", "new_x [mm]", "new_y [mm]",
             "angle [degrees]", "traction [MPa]", "strength [MPa]"],
                             until=until)
+        if until is not None:
+            # the same comparison as resume_csv's, so that no row is written twice
+            for time, event in restored:
+                if not float(time) <= until + 1e-12 * max(1.0, abs(until)):
+                    self(time, event)
 
     def __call__(self, time: float, event: xfem.CrackEvent) -> None:
         """Append the event's row."""

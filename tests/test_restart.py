@@ -179,3 +179,35 @@ def test_a_checkpoint_of_another_mesh_is_refused(tmp_path):
     assert result.returncode != 0
     assert "was written on another mesh" in result.stderr
     assert json.loads((folder / "provenance.json").read_text())["outcome"] == "failed"
+
+
+def test_a_resumed_events_file_keeps_the_checkpoints_events_stamped_after_it(tmp_path):
+    """An event carries the time of the attempt that found it; when that re-solve fails, its
+    cracks are kept and the step is accepted at a smaller Δt, earlier than the event (the paper
+    bead at τ_ult = 0.3 MPa: 4 propagations at 1.87887 s in step 44 at 1.87835 s, and 9 of the
+    failed step at 1.878354 s in its final checkpoint at 1.878346 s). A resume from that
+    checkpoint cut them from events.csv although the checkpoint's crack holds their segments;
+    now they are written again from the checkpoint's events, once."""
+    from dolfinx_xfem import xfem
+    from dolfinx_xfem.fracture import CrackEventWriter
+
+    from mpi4py import MPI
+
+    def event(x):
+        return xfem.CrackEvent("propagate", "crack 0", (x, 0.0), (x + 1.0, 0.0), 0.4, 0.3)
+
+    # step accepted at 1.5 after a failed attempt at 2.0 whose event (x = 1) was kept
+    events = [(1.0, event(0.0)), (2.0, event(1.0)), (1.5, event(2.0))]
+    path = tmp_path / "events.csv"
+    writer = CrackEventWriter(path, MPI.COMM_WORLD)
+    for time, e in events:
+        writer(time, e)
+    CrackEventWriter(path, MPI.COMM_WORLD, until=1.5)  # without the checkpoint's events
+    assert [float(r[3]) for r in _events(tmp_path)] == [0.0, 2.0]
+    writer = CrackEventWriter(path, MPI.COMM_WORLD, until=1.5, restored=events)
+    assert [float(r[3]) for r in _events(tmp_path)] == [0.0, 2.0, 1.0]
+    # a second resume from the same checkpoint writes nothing twice
+    CrackEventWriter(path, MPI.COMM_WORLD, until=1.5, restored=events)
+    assert [float(r[3]) for r in _events(tmp_path)] == [0.0, 2.0, 1.0]
+    writer(1.75, event(3.0))  # the resumed run goes on appending
+    assert [r[0] for r in _events(tmp_path)] == [1.0, 1.5, 2.0, 1.75]
