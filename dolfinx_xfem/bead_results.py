@@ -76,8 +76,12 @@ def read_events(folder: str | pathlib.Path) -> list[dict]:
 
 def read_nucleation_sites(folder: str | pathlib.Path) -> list[NucleationSite]:
     """The nucleations of a run, in the order they happened."""
+    return _nucleation_sites(read_events(folder))
+
+
+def _nucleation_sites(events: list[dict]) -> list[NucleationSite]:
     return [NucleationSite(e["crack"], e["time"], e["angle"])
-            for e in read_events(folder) if e["kind"] == "nucleate"]
+            for e in events if e["kind"] == "nucleate"]
 
 
 def run_observables(folder: str | pathlib.Path) -> dict:
@@ -111,11 +115,11 @@ def run_observables(folder: str | pathlib.Path) -> dict:
     last = history[-1]
     cracks = read_crack_lengths(folder)
     events = read_events(folder)
+    sites = _nucleation_sites(events)
+
     def first(kind: str) -> float:
         times = [e["time"] for e in events if e["kind"] == kind and e["crack"] in cracks.initial]
         return min(times) if times else math.nan
-
-    sites = read_nucleation_sites(folder)
 
     def final(names) -> float:
         return sum(cracks.lengths[n][-1] for n in names)

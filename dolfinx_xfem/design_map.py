@@ -151,6 +151,7 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
     measures = [("onset of propagation [s]", lambda p: p.onset, "viridis", None),
                 ("nucleated cracks", lambda p: p.nucleations, "magma_r", 0.0),
                 ("crack growth [mm]", lambda p: p.crack_growth, "magma_r", 0.0)]
+    scales = [_shared_scale([get(p) for p in points], low) for _, get, _, low in measures]
     figure, axes = plt.subplots(len(measures) + 1, len(middles), squeeze=False,
                                 figsize=(3.6 * len(middles), 2.9 * (len(measures) + 1)))
     for column, g_middle in enumerate(middles):
@@ -162,13 +163,13 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
         top.set_xlabel("G_shell [MPa]")
         top.set_ylabel("intact radius gain [µm]")
         top.grid(alpha=0.3)
-        for row, (label, get, cmap, low) in enumerate(measures, start=1):
+        for row, ((label, get, cmap, _), scale) in enumerate(zip(measures, scales,
+                                                                 strict=True), start=1):
             ax = axes[row, column]
             grid = np.array([[get(by[(g, t, g_middle)]) if (g, t, g_middle) in by else math.nan
                               for g in shells] for t in strengths], dtype=float)
             image = ax.pcolormesh(_edges(shells), _edges(strengths), grid, cmap=cmap,
-                                  shading="flat", norm=_shared_scale([get(p) for p in points],
-                                                                     low))
+                                  shading="flat", norm=scale)
             figure.colorbar(image, ax=ax, label=label)
             for i, t in enumerate(strengths):
                 for j, g in enumerate(shells):

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dolfinx_xfem import xfem
 from dolfinx_xfem._dolfinx import import_dolfinx
 from dolfinx_xfem.materials import check_fields
-from dolfinx_xfem.output import CsvRows
+from dolfinx_xfem.output import CsvRows, kept_on_resume
 
 import dataclasses
 import logging
@@ -196,9 +196,8 @@ class CrackEventWriter:
             "angle [degrees]", "traction [MPa]", "strength [MPa]"],
                             until=until)
         if until is not None:
-            # the same comparison as resume_csv's, so that no row is written twice
             for time, event in restored:
-                if not float(time) <= until + 1e-12 * max(1.0, abs(until)):
+                if not kept_on_resume(time, until):  # else the cut file still holds its row
                     self(time, event)
 
     def __call__(self, time: float, event: xfem.CrackEvent) -> None:

@@ -19,8 +19,8 @@ import ufl
 dolfinx = import_dolfinx()
 from dolfinx import fem  # noqa: E402
 
-__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "part_file", "read_csv",
-           "resume_csv"]
+__all__ = ["CsvRows", "HistoryWriter", "SwellingVTXOutput", "kept_on_resume", "part_file",
+           "read_csv", "resume_csv"]
 
 
 def part_file(path: pathlib.Path, part: int) -> pathlib.Path:
@@ -50,6 +50,14 @@ def read_csv(path: str | pathlib.Path) -> list[dict]:
     return [dict(zip(names, map(value, r), strict=True)) for r in rows[1:]]
 
 
+def kept_on_resume(time: float, until: float) -> bool:
+    """Whether a row stamped ``time`` is kept when a run resumes from a checkpoint at ``until``.
+
+    Up to round-off of ``until``; the resumed run writes the later rows again.
+    """
+    return float(time) <= until + 1e-12 * max(1.0, abs(until))
+
+
 def resume_csv(path: str | pathlib.Path, comm, until: float) -> list[list[str]]:
     """Cut a CSV file back to the rows up to time ``until`` (first column); they are returned.
 
@@ -63,8 +71,7 @@ def resume_csv(path: str | pathlib.Path, comm, until: float) -> list[list[str]]:
         if comm.rank == 0:
             with open(path, newline="") as f:
                 rows = list(csv.reader(f))
-            kept = rows[:1] + [r for r in rows[1:]
-                               if r and float(r[0]) <= until + 1e-12 * max(1.0, abs(until))]
+            kept = rows[:1] + [r for r in rows[1:] if r and kept_on_resume(r[0], until)]
             temporary = path.with_name(path.name + ".tmp")
             with open(temporary, "w", newline="") as f:
                 csv.writer(f).writerows(kept)
