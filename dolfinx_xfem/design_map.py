@@ -138,6 +138,7 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib import patheffects
 
     output = pathlib.Path(output)
     output.mkdir(parents=True, exist_ok=True)
@@ -181,17 +182,19 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
                                                    np.diff(_edges(shells))[j],
                                                    np.diff(_edges(strengths))[i], fill=False,
                                                    ec="C2", lw=2.5))
-                    if p.outcome == "failed" and p.cracked is None:
-                        ax.text(g, t, "?", ha="center", va="center", fontsize=8)
+                    if p.outcome == "failed":  # its numbers are those up to the stop
+                        ax.text(g, t, "?", ha="center", va="center", fontsize=9,
+                                path_effects=[patheffects.withStroke(linewidth=2, foreground="w")])
                     if (g, t, g_middle) in PAPER_DESIGNS:
-                        ax.plot(g, t, "k.", ms=6)
+                        ax.plot(g, t, "o", ms=3.5, mfc="k", mec="w", mew=0.8)
             ax.set_xlabel("G_shell [MPa]")
             ax.set_ylabel("τ_ult of the shell [MPa]")
             ax.set_xticks(shells)
             ax.set_yticks(strengths)
     figure.suptitle(f"Swelling capacity against fracture (to t = {end:.3g} s)\ngreen: the intact "
                     f"bead gains ≥ {1e3 * min_radius_gain:g} µm in radius and no crack grows;\n"
-                    f"dots: the paper's cases; ?: the run stopped early; blank: not run",
+                    f"dots: the paper's cases; ?: the run stopped early (its numbers: up to then); "
+                    "blank: not run",
                     fontsize=9)
     figure.tight_layout()
     figure.savefig(output / "design_map.png", dpi=130)
@@ -205,7 +208,7 @@ def write_design_map(swelling_sweep, fracture_sweep, output: str | pathlib.Path,
             continue
         shade = colour((p.shell_strength - strengths[0]) / max(np.ptp(strengths), 1e-12))
         ax.plot(1e3 * p.radius_gain, p.crack_growth, markers[p.middle_modulus], color=shade,
-                mfc=shade if p.cracked is not None else "none", ms=6)
+                mfc=shade if p.finished else "none", ms=6)
     ax.axvline(1e3 * min_radius_gain, color="C2", ls="--", lw=1)
     for g_middle, marker in markers.items():
         ax.plot([], [], marker, color="0.4", label=f"G_middle = {g_middle:g}")
