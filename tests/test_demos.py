@@ -1,4 +1,9 @@
-"""The demos run (serial, and the XFEM plate under MPI) and write their pictures."""
+"""The demos run and write their pictures, serially and on 2 MPI ranks.
+
+On 2 ranks the cracked bead (the demo that uses most of the library) is in the default suite;
+the other demos' 2-rank runs are slow-marked, to keep the default suite within its time (their
+physics on 2 ranks is checked by the MPI tests).
+"""
 
 from dolfinx_xfem.output import read_csv
 
@@ -7,6 +12,8 @@ import subprocess
 import sys
 
 import pytest
+
+RANKS_SLOW_ON_2 = [1, pytest.param(2, marks=pytest.mark.slow)]
 
 DEMOS = pathlib.Path(__file__).parents[1] / "demos"
 MPIEXEC = pathlib.Path(sys.executable).parent / "mpiexec"
@@ -22,7 +29,7 @@ def run_demo(tmp_path, name: str, ranks: int = 1, *arguments: str):
     return result, command
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("ranks", RANKS_SLOW_ON_2)
 def test_xfem_plate_demo(tmp_path, ranks):
     result, _ = run_demo(tmp_path, "xfem_plate", ranks)
     assert "strain energy" in result.stdout
@@ -63,7 +70,7 @@ def test_growing_bead_demo(tmp_path):
     assert (out / "cracked_bead.bp").exists() and (out / "cracked_bead_1.bp").exists()
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("ranks", RANKS_SLOW_ON_2)
 def test_swelling_square_demo(tmp_path, ranks):
     """The strip with a stiff skin, to t = 5 s: the surface crack opens and holds fluid."""
     result, command = run_demo(tmp_path, "swelling_square", ranks, "--end-time", "5")
@@ -95,7 +102,7 @@ def test_swelling_square_demo(tmp_path, ranks):
     assert again.returncode != 0 and "already holds results" in again.stderr  # never overwritten
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.parametrize("ranks", RANKS_SLOW_ON_2)
 def test_swelling_bead_demo(tmp_path, ranks):
     """The flagship demo, coarse, to equilibrium: it swells and draws its pictures."""
     run_demo(tmp_path, "swelling_bead", ranks, "--quick")

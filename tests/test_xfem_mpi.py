@@ -19,9 +19,12 @@ def test_xfem_plate_same_on_1_and_2_ranks():
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("module", ["test_xfem_nonlinear.py", "test_xfem_forms.py",
-                                    "test_xfem_interface.py", "test_cohesive_strip.py",
-                                    "test_xfem_averaging.py", "test_compressed_layout.py"])
+@pytest.mark.parametrize("module", [
+    "test_xfem_nonlinear.py", "test_xfem_forms.py", "test_xfem_interface.py",
+    # slow: the cohesive law's history across ranks is in the default suite through
+    # test_cracked_bead_mpi.py
+    pytest.param("test_cohesive_strip.py", marks=pytest.mark.slow),
+    "test_xfem_averaging.py", "test_compressed_layout.py"])
 def test_xfem_test_modules_on_2_ranks(module):
     """The XFEM test modules on COMM_WORLD, under `mpiexec -n 2 python -m pytest <module>`."""
     result = subprocess.run([*mpiexec(2), sys.executable, "-m", "pytest", "-q", "-p",
