@@ -38,6 +38,7 @@ import dataclasses
 import logging
 import pathlib
 import time as _time
+from collections.abc import Callable
 
 import numpy as np
 import ufl
@@ -148,7 +149,8 @@ class BeadCracks:
     fluid_viscosity: float = 1.0e-9
     """μ_visc of the crack channel's cubic law [MPa·s]."""
     osmotic_pressure: float | str = "faces"
-    """π_d in p_d = μ_d + π_d: "faces" (the pore fluid, ½(π⁺ + π⁻)) or a number [MPa]."""
+    """π_d in p_d = μ_d + π_d: "faces" (the pore fluid, ½(π⁺ + π⁻)) or a number [MPa],
+    reached over the loading ramp from the pore fluid's π(J = 1) (:func:`bead_load`)."""
     leak_off: float = 0.0
     """C_L of the faces [mm/(MPa·s)]; 0: continuity μ^± = μ_d."""
     continuity_penalty: float = 50.0
@@ -351,6 +353,31 @@ def create_bead_growth(study: BeadStudy, problem, cell_tags, facet_tags) -> GelC
     return GelCrackGrowth(problem, criterion, candidates=candidates,
                           max_rounds=options.max_rounds, watch_ratio=options.watch_ratio,
                           capped_step=options.capped_step, barrier_cells=barriers)
+
+
+def bead_load(problem, study: BeadStudy) -> Callable[[float], float]:
+    """The load of the time loop: the bath's μ on the surface, ramped over ``loading.ramp_time``.
+
+    A crack fluid of its own π_d (``cracks.osmotic_pressure``, a number) is ramped with it,
+    from the pore fluid's π(J = 1) = −μ₀ at t = 0 to π_d at the ramp's end: the load sets
+    ``problem.crack_osmotic_pressure`` at every time it is asked for. A crack that is there at
+    t = 0 holds the gel's pore fluid, as with the default π_d, and takes the bath's fluid as the
+    bath reaches the surface. Switched on at once, π_d = 0 would suck the initial crack shut at
+    t = 0 by π(1) ≈ 0.35 MPa, a jump whose time error does not fall with Δt (measured on the
+    paper's bead: 0.0076 at Δt = 0.01 s, 0.015 at 1.5e-6 s, against the bound 0.004).
+    """
+    mu0, ramp = problem.initial_chemical_potential, study.loading.ramp_time
+    boundary = linear_ramp(mu0, study.environment.bath_chemical_potential, ramp)
+    if problem.crack_model is None or problem.crack_osmotic_pressure is None:
+        return boundary
+    crack_fluid = linear_ramp(-mu0, float(study.cracks.osmotic_pressure), ramp)
+
+    def load(t: float) -> float:
+        problem.crack_osmotic_pressure.value = crack_fluid(t)
+        return boundary(t)
+
+    load.hold_time = boundary.hold_time
+    return load
 
 
 def radial_crack(mesh, geometry: BeadGeometry, crack: BeadCrack,
@@ -619,8 +646,8 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
             history(_InitialRecord())
         if vtx is not None:
             vtx.write(until or 0.0)
-        load = linear_ramp(problem.initial_chemical_potential,
-                           study.environment.bath_chemical_potential, study.loading.ramp_time)
+        load = bead_load(problem, study)
+        load(until or 0.0)  # π_d of the start (the boundary value is that of the state)
         checkpoints = _Checkpoints(out / CHECKPOINT, problem, growth, study.output.checkpoint_every,
                                    {"part": part})
         try:
