@@ -149,8 +149,8 @@ class BeadCracks:
     fluid_viscosity: float = 1.0e-9
     """μ_visc of the crack channel's cubic law [MPa·s]."""
     osmotic_pressure: float | str = "faces"
-    """π_d in p_d = μ_d + π_d: "faces" (the pore fluid, ½(π⁺ + π⁻)) or a number [MPa],
-    reached over the loading ramp from the pore fluid's π(J = 1) (:func:`bead_load`)."""
+    """π_d in p_d = μ_d + π_d: "faces" (the pore fluid, ½(π⁺ + π⁻)) or a number [MPa]."""
+    # a number is reached over the loading ramp from the pore fluid's π(J = 1) (bead_load)
     leak_off: float = 0.0
     """C_L of the faces [mm/(MPa·s)]; 0: continuity μ^± = μ_d."""
     continuity_penalty: float = 50.0

@@ -70,6 +70,7 @@ import pathlib
 import re
 import subprocess
 import sys
+import tomllib
 import time
 
 __all__ = ["CASE_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
@@ -344,7 +345,9 @@ def _prepare(job: _Job) -> None:
     existing = job.folder / CASE_FILE
     if not existing.exists():
         existing.write_text(job.case.study_text, encoding="utf-8")
-    elif existing.read_text(encoding="utf-8") != job.case.study_text:
+    elif (tomllib.loads(existing.read_text(encoding="utf-8"))
+          != tomllib.loads(job.case.study_text)):
+        # values, not text: a newer version's comments (the fields' docstrings) do not count
         raise ValueError(f"{job.folder} holds another study than case {job.case.name!r} of "
                          f"{job.sweep} (was the base study or the sweep file changed?): remove "
                          f"the folder, or give the sweep another directory")

@@ -9,12 +9,14 @@ import dolfinx_xfem  # noqa: F401
 from dolfinx_xfem.bead import BeadStudy, OutputOptions, bead_study_to_toml
 from dolfinx_xfem.meshes import BeadGeometry
 from dolfinx_xfem.output import read_csv
+from dolfinx_xfem.sweep import load_sweep
 from dolfinx_xfem.time_stepping import TimeStepping
 
 import csv
 import json
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -246,6 +248,21 @@ def test_a_folder_of_another_case_is_refused(tmp_path):
     result = _sweep(tmp_path, "sweep.toml")
     assert result.returncode == 2 and "holds another study" in result.stderr
     assert (folder / "case.toml").read_text() == "# another study\n"
+
+
+def test_a_folder_whose_study_differs_only_in_its_comments_is_the_case(tmp_path):
+    """A folder written by a version whose fields' docstrings (the study's comments) differ."""
+    _write_base(tmp_path)
+    _grid_sweep(tmp_path, moduli=[2.0])
+    case = load_sweep(tmp_path / "sweep.toml").cases[0]
+    folder = tmp_path / "results" / "shear_modulus=2"
+    folder.mkdir(parents=True)
+    text = re.sub(r"#.*", "# said otherwise", case.study_text)
+    assert text != case.study_text
+    (folder / "case.toml").write_text(text)
+    result = _sweep(tmp_path, "sweep.toml")
+    assert result.returncode == 0, result.stderr
+    assert (folder / "case.toml").read_text() == text  # kept as it was
 
 
 @pytest.mark.mpi
