@@ -70,8 +70,8 @@ import pathlib
 import re
 import subprocess
 import sys
-import tomllib
 import time
+import tomllib
 
 __all__ = ["CASE_FILE", "Sweep", "SweepCase", "SweepResult", "load_sweep",
            "run_sweep"]
