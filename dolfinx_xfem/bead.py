@@ -368,7 +368,7 @@ def bead_load(problem, study: BeadStudy) -> Callable[[float], float]:
     """
     mu0, ramp = problem.initial_chemical_potential, study.loading.ramp_time
     boundary = linear_ramp(mu0, study.environment.bath_chemical_potential, ramp)
-    if problem.crack_model is None or problem.crack_osmotic_pressure is None:
+    if problem.crack_osmotic_pressure is None:
         return boundary
     crack_fluid = linear_ramp(-mu0, float(study.cracks.osmotic_pressure), ramp)
 
@@ -642,12 +642,12 @@ def _run(study, comm, folder, progress, petsc_options, observers, resume: bool) 
                                       restored=growth.events if resume else ())
             growth.event_listeners.append(events)
             files.append(events.path)
+        load = bead_load(problem, study)
+        load(until or 0.0)  # π_d of the start (the boundary value is that of the state)
         if not resume:
             history(_InitialRecord())
         if vtx is not None:
             vtx.write(until or 0.0)
-        load = bead_load(problem, study)
-        load(until or 0.0)  # π_d of the start (the boundary value is that of the state)
         checkpoints = _Checkpoints(out / CHECKPOINT, problem, growth, study.output.checkpoint_every,
                                    {"part": part})
         try:

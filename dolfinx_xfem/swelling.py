@@ -219,6 +219,7 @@ class SwellingProblem:
         self._fluid_fraction = self.expression_at_quadrature_points(
             self.bulk.fluid_fraction(self.u), quadrature_degree)
         if crack_model is None:
+            self.crack_osmotic_pressure = None  # no cracks, no crack fluid
             self.residual = residual
             self.jacobian = ufl.derivative(residual, self.w)
             self.bcs = self._plain_bcs

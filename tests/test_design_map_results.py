@@ -1,11 +1,12 @@
 """What the README says the design map shows, checked on the design map's results.
 
 Slow, and run on results only: the 15 swelling and 60 fracture cases of
-``studies/design_map`` take about five hours on 2 cores. Run them first (``dolfinx-xfem sweep
+``studies/design_map`` take hours on 2 cores. Run them first (``dolfinx-xfem sweep
 studies/paper/*.toml studies/design_map/*.toml``) and point ``$DOLFINX_XFEM_STUDIES`` at the
 folder the sweeps ran from; without it the tests are skipped. A design whose fracture run
-stopped early is left out of the statements on counts and growth (its numbers are those up to
-the stop), not out of those on the onset where the onset came before the stop.
+stopped early is left out of the statement on nucleation counts (its count is the one up to
+the stop), and counts as not known to be safe; its onset, if it came before the stop, is its
+onset.
 """
 
 import dolfinx_xfem  # noqa: F401
