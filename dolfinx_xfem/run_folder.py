@@ -79,11 +79,33 @@ def _versions() -> dict[str, str]:
     return versions
 
 
+def _source_commit() -> str | None:
+    """The git commit of the package's checkout (``+changes`` if it differs from the commit).
+
+    None when the package is not run from a git checkout (an installed release: its version
+    says which code it is).
+    """
+    import subprocess
+
+    folder = pathlib.Path(__file__).parent
+    try:
+        def git(*arguments: str) -> str:
+            return subprocess.run(["git", *arguments], cwd=folder, capture_output=True,
+                                  text=True, timeout=30, check=True).stdout.strip()
+
+        commit = git("rev-parse", "HEAD")
+        changed = git("status", "--porcelain", "--untracked-files=no", "--", ".")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+changes" if changed else "")
+
+
 def _segment(comm) -> dict:
-    """What describes one start of a run: when, how, where, on how many ranks."""
+    """What describes one start of a run: when, how, where, on how many ranks, which code."""
     return {"started": _now(), "ended": None, "outcome": "running", "message": "",
             "command_line": list(sys.argv), "python_executable": sys.executable,
-            "working_directory": os.getcwd(), "ranks": comm.size, "host": socket.gethostname()}
+            "working_directory": os.getcwd(), "ranks": comm.size, "host": socket.gethostname(),
+            "source_commit": _source_commit()}
 
 
 def _write_atomically(path: pathlib.Path, text: str) -> None:

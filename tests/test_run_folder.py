@@ -5,12 +5,15 @@ from dolfinx_xfem.run_folder import RunFolder, RunFolderError
 
 import json
 import os
+import pathlib
+import subprocess
 import sys
 
 import pytest
 from mpi4py import MPI
 
 COMM = MPI.COMM_SELF
+ROOT = pathlib.Path(__file__).parents[1]
 STUDY = "[geometry]\nouter_radius = 0.5\n"
 
 
@@ -29,6 +32,9 @@ def test_a_new_folder_gets_the_study_and_a_provenance_record(tmp_path):
     (segment,) = r["segments"]
     assert segment["command_line"] == sys.argv and segment["ranks"] == 1
     assert segment["host"] and segment["started"].endswith("+00:00")  # ISO 8601, UTC
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+    commit = (segment["source_commit"] or "").split("+")[0]
+    assert commit == (head.stdout.strip() if head.returncode == 0 else "")  # None: not in git
     assert r["started"] == segment["started"]
     folder.finish("completed", "all well")
     r = record(folder.path)
