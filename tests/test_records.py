@@ -38,3 +38,34 @@ def test_with_bath_fluid_in_the_cracks_no_crack_grows_or_nucleates(monkeypatch):
         assert observed["outcome"] == "completed" and observed["end_time"] == 6.0, case.name
         assert math.isnan(observed["propagation_onset"]), case.name
         assert observed["nucleations"] == 0 and observed["initial_crack_growth"] == 0, case.name
+
+
+def _under(sweep_stem: str, point: str) -> dict[str, dict]:
+    """Case name → observables of the paper's cases under one point of a sensitivity sweep."""
+    sweep = load_sweep(ROOT / "studies" / "sensitivity" / f"{sweep_stem}.toml")
+    return {case.entry: run_observables(sweep.folder(case)) for case in sweep.cases
+            if sweep.folder(case).name.endswith(point)}
+
+
+def _studies() -> dict[str, dict]:
+    return {folder.name: run_observables(folder)
+            for folder in sorted((RECORD / "results" / "paper").iterdir()) if folder.is_dir()}
+
+
+def test_the_ramp_moves_the_onsets_but_not_the_counts(monkeypatch):
+    """docs/studies.md: the same nucleation counts under 0.5, 1 and 2 s ramps, every onset of
+    propagation and nucleation earlier with the shorter ramp and later with the longer, by about
+    half the change of the ramp's length."""
+    monkeypatch.chdir(RECORD)
+    ramps = [_under("ramp_time", "ramp_time=0.5"), _studies(), _under("ramp_time", "ramp_time=2")]
+    assert all(len(r) == 12 for r in ramps)
+    for name in ramps[1]:
+        runs = [r[name] for r in ramps]
+        if all(o["outcome"] == "completed" for o in runs):
+            assert len({o["nucleations"] for o in runs}) == 1, name
+        for key in ("propagation_onset", "first_nucleation"):
+            times = [o[key] for o in runs]
+            if not any(map(math.isnan, times)):
+                # "about half the change of the ramp's length": within half of it again
+                for shift, change in ((times[1] - times[0], 0.5), (times[2] - times[1], 1.0)):
+                    assert 0.25 * change < shift < 0.75 * change, (name, key, times)
