@@ -14,6 +14,8 @@ from dolfinx_xfem.sweep import load_sweep
 import math
 import pathlib
 
+import numpy as np
+
 ROOT = pathlib.Path(__file__).parents[1]
 RECORD = ROOT / "records"
 PAPER = sorted((ROOT / "studies" / "paper").glob("fig*.toml"))
@@ -69,3 +71,21 @@ def test_the_ramp_moves_the_onsets_but_not_the_counts(monkeypatch):
                 # "about half the change of the ramp's length": within half of it again
                 for shift, change in ((times[1] - times[0], 0.5), (times[2] - times[1], 1.0)):
                     assert 0.25 * change < shift < 0.75 * change, (name, key, times)
+
+
+def test_the_spacing_rule_sets_the_counts_not_the_onsets(monkeypatch):
+    """docs/studies.md: with 20, 30 and 40 elements between cracks, the runs of a case that reach
+    their end nucleate no fewer cracks the closer cracks may lie, while the onsets of
+    propagation and of the first nucleation stay the same."""
+    monkeypatch.chdir(RECORD)
+    rules = [_under("spacing", "spacing_elements=20"), _studies(),
+             _under("spacing", "spacing_elements=40")]
+    assert all(len(r) == 12 for r in rules)
+    for name in rules[1]:
+        runs = [r[name] for r in rules]
+        completed = [o for o in runs if o["outcome"] == "completed"]
+        counts = [o["nucleations"] for o in completed]
+        assert counts == sorted(counts, reverse=True), (name, counts)
+        for key in ("propagation_onset", "first_nucleation") if len(completed) > 1 else ():
+            times = np.array([o[key] for o in completed])
+            assert np.allclose(times, times[0], rtol=1e-9, equal_nan=True), (name, key, times)
