@@ -7,9 +7,7 @@ page, fails here. What docs/studies.md reads off the record is asserted on it he
 """
 
 import dolfinx_xfem  # noqa: F401
-from dolfinx_xfem.bead_results import run_observables
-from dolfinx_xfem.reproduction import write_report
-from dolfinx_xfem.sweep import load_sweep
+from dolfinx_xfem.reproduction import read_study, read_variants, write_report
 
 import math
 import pathlib
@@ -30,28 +28,32 @@ def test_the_reproduction_report_is_that_of_the_record(tmp_path, monkeypatch):
         ROOT / "docs" / "reproduction" / "report.md").read_text(encoding="utf-8")
 
 
-def test_with_bath_fluid_in_the_cracks_no_crack_grows_or_nucleates(monkeypatch):
-    """docs/studies.md: under π_d = 0 every case runs to 6 s, no crack propagates or nucleates."""
-    monkeypatch.chdir(RECORD)
-    sweep = load_sweep(ROOT / "studies" / "sensitivity" / "crack_fluid.toml")
-    assert len(sweep.cases) == 12
-    for case in sweep.cases:
-        observed = run_observables(sweep.folder(case))
-        assert observed["outcome"] == "completed" and observed["end_time"] == 6.0, case.name
-        assert math.isnan(observed["propagation_onset"]), case.name
-        assert observed["nucleations"] == 0 and observed["initial_crack_growth"] == 0, case.name
-
-
-def _under(sweep_stem: str, point: str) -> dict[str, dict]:
-    """Case name → observables of the paper's cases under one point of a sensitivity sweep."""
-    sweep = load_sweep(ROOT / "studies" / "sensitivity" / f"{sweep_stem}.toml")
-    return {case.entry: run_observables(sweep.folder(case)) for case in sweep.cases
-            if sweep.folder(case).name.endswith(point)}
+def _by_name(studies: dict[str, list]) -> dict[str, dict]:
+    """Case name → observables, over the paper's studies (a case shared by studies once)."""
+    observed = {case.name: case.observables for cases in studies.values() for case in cases}
+    assert None not in observed.values(), "a case has not run"
+    return observed
 
 
 def _studies() -> dict[str, dict]:
-    return {folder.name: run_observables(folder)
-            for folder in sorted((RECORD / "results" / "paper").iterdir()) if folder.is_dir()}
+    return _by_name({path.stem: read_study(path) for path in PAPER})
+
+
+def _under(sweep_stem: str, point: str) -> dict[str, dict]:
+    """The paper's cases under one point (``ramp_time=0.5``) of a sensitivity sweep."""
+    variants = read_variants(PAPER, ROOT / "studies" / "sensitivity" / f"{sweep_stem}.toml")
+    return _by_name(variants[point])
+
+
+def test_with_bath_fluid_in_the_cracks_no_crack_grows_or_nucleates(monkeypatch):
+    """docs/studies.md: under π_d = 0 every case runs to 6 s, no crack propagates or nucleates."""
+    monkeypatch.chdir(RECORD)
+    cases = _under("crack_fluid", "osmotic_pressure=0")
+    assert len(cases) == 12
+    for name, observed in cases.items():
+        assert observed["outcome"] == "completed" and observed["end_time"] == 6.0, name
+        assert math.isnan(observed["propagation_onset"]), name
+        assert observed["nucleations"] == 0 and observed["initial_crack_growth"] == 0, name
 
 
 def test_the_ramp_moves_the_onsets_but_not_the_counts(monkeypatch):
