@@ -27,7 +27,13 @@ otherwise the next Δt = Δt · clip(0.9 √(tol/e), 0.2, ``growth``). Δt does 
 step that needed more than ``easy_iterations`` Newton iterations (with modified Newton, more
 Jacobians: its extra iterations with a kept Jacobian are cheap), nor beyond ``max_step``.
 
-The loop gives up with a :class:`TimeSteppingError` that says where it stuck when a step below
+No step below ``min_step`` is tried (except to land on a stop time): a retry that would be
+smaller is tried at ``min_step``. A converged step at ``min_step`` whose time error is still too
+large is accepted, with a warning: its error does not fall with Δt there, it measures a
+transient faster than ``min_step`` (after the cracks changed the error fell like √Δt in the
+studies; docs/design.md, "The time loop's acceptance rules"), which backward Euler damps.
+
+The loop gives up with a :class:`TimeSteppingError` that says where it stuck when a step at
 ``min_step`` fails, after ``max_rejections`` rejections in a row, or when it stagnates:
 ``stagnation_window`` attempts in a row with Δt < ``stagnation_fraction`` × ``initial_step``
 (the step the problem was meant to start with: a crawl a hundred times below it is stuck).
@@ -65,7 +71,7 @@ class TimeStepping:
     initial_step: float = 0.01
     """First Δt tried [s]."""
     min_step: float = 1e-6
-    """Give up (RuntimeError) when a step smaller than this fails [s]."""
+    """Smallest Δt tried [s]; a failure there ends the run, a converged step is accepted."""
     max_step: float = 10.0
     """Δt never grows beyond this [s]."""
     growth: float = 1.5
@@ -188,7 +194,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
         The steps accepted in this call.
 
     Raises:
-        TimeSteppingError: if a step fails below ``stepping.min_step``, after
+        TimeSteppingError: if a step fails at ``stepping.min_step``, after
             ``stepping.max_rejections`` rejections in a row, or when the loop stagnates.
     """
     comm = problem.mesh.comm
@@ -232,6 +238,13 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     error = _doubling_error(problem, load, t, dt_try, estimator)
             factor = _error_factor(error, stepping)
             too_inaccurate = result.accepted and error > 2 * stepping.error_tolerance > 0
+            at_min_step = dt_try <= stepping.min_step * (1 + 1e-9)
+            if too_inaccurate and at_min_step:
+                logger.warning("t = %.6g s: time error %.2g > 2 x %g at dt = min_step = %.3g s; "
+                               "the step is accepted (its error does not fall with dt: a "
+                               "transient faster than min_step)", t + dt_try, error,
+                               stepping.error_tolerance, dt_try)
+                too_inaccurate = False
             if not result.accepted or too_inaccurate:
                 if carried is None:
                     problem.reject()
@@ -248,13 +261,14 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                     why = result.reason if not result.converged else (
                         f"J - n_s0 = {result.min_fluid_fraction:.3g} <= 0")
                     dt = dt_try * stepping.cutback
-                logger.info("t = %.6g s: step dt = %.3g s rejected (%s, %d Newton its); retrying "
-                            "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations, dt)
-                if dt < stepping.min_step:
+                if at_min_step:
                     raise TimeSteppingError(
                         f"time step fell below min_step = {stepping.min_step} s at t = {t} s "
                         f"({why}); try a smaller initial_step or max_step, a slower ramp, or "
                         "a looser snes_rtol")
+                dt = max(dt, stepping.min_step)
+                logger.info("t = %.6g s: step dt = %.3g s rejected (%s, %d Newton its); retrying "
+                            "with dt = %.3g s", t + dt_try, dt_try, why, result.iterations, dt)
                 if rejections >= stepping.max_rejections:
                     raise TimeSteppingError(
                         f"{rejections} steps rejected in a row at t = {t} s, the last with "
@@ -295,7 +309,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
             work = result.iterations if result.jacobians is None else result.jacobians
             if work > stepping.easy_iterations:
                 dt = min(dt, dt_try)
-            dt = min(dt, stepping.max_step)
+            dt = min(max(dt, stepping.min_step), stepping.max_step)
             if crack_growth is not None:
                 dt = min(dt, crack_growth.step_cap)
             if checkpoint is not None:

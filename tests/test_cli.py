@@ -66,7 +66,7 @@ def cases(root: pathlib.Path) -> dict[str, tuple[list[str], int, str, str | None
     (previous / "history.csv").write_text("time\n0\n")
     (root / "locked").mkdir(exist_ok=True)
     existing = study("existing.toml", "# my edited study\n")
-    failing = edited(edited(text, "min_step = 1e-06", "min_step = 0.02"),
+    failing = edited(edited(text, "max_rejections = 20", "max_rejections = 1"),
                      "error_tolerance = 0.002", "error_tolerance = 1e-09")
     q = re.escape
     return {
@@ -118,10 +118,10 @@ def cases(root: pathlib.Path) -> dict[str, tuple[list[str], int, str, str | None
                           rf"run folder {q(str(previous))} already holds results \(history\.csv"
                           r"\); pass --overwrite to replace them, or choose another output "
                           "folder", None),
-        "min_step": (["run", study("failing.toml", failing), "--output", str(root / "failing"),
-                      "--no-progress", "--quiet"], 1,
-                     r"dolfinx-xfem: run failed: time step fell below min_step = 0\.02 s at "
-                     r"t = 0\.0 s .*\(the results so far are in .*failing\)", None),
+        "run_fails": (["run", study("failing.toml", failing), "--output", str(root / "failing"),
+                       "--no-progress", "--quiet"], 1,
+                      r"dolfinx-xfem: run failed: 1 steps rejected in a row at t = 0\.0 s.*time "
+                      r"error .*\(the results so far are in .*failing\)", None),
         "template_exists": (["template", existing], 2,
                             rf"{q(existing)} exists: pass --overwrite to replace it", None),
         "template_into_a_folder": (["template", str(root)], 2,
@@ -158,7 +158,7 @@ def denied(monkeypatch, what: str, argv: list[str]) -> None:
 CASE_NAMES = ["missing", "directory", "unreadable", "not_utf8", "not_toml", "nan_picture_time",
               "negative_picture_time", "charge_mismatch", "mesh_too_fine", "max_cells",
               "output_is_a_file", "output_below_a_file", "output_unwritable", "results_exist",
-              "min_step", "template_exists", "template_into_a_folder"]
+              "run_fails", "template_exists", "template_into_a_folder"]
 
 
 @pytest.mark.parametrize("name", CASE_NAMES)

@@ -181,7 +181,7 @@ name = "fails"
 "loading.ramp_time" = 0.0
 "time.initial_step" = 0.5
 "time.max_step" = 0.5
-"time.min_step" = 0.4
+"time.max_rejections" = 1
 
 [[cases]]
 name = "fine"
@@ -189,11 +189,11 @@ name = "fine"
     result = _sweep(tmp_path, "sweep.toml")
     assert result.returncode == 1
     assert "1 of 2 cases failed: results/fails" in result.stderr
-    assert "time step fell below min_step" in result.stderr  # the case's own reason
+    assert "1 steps rejected in a row" in result.stderr  # the case's own reason
     rows = {r["case"]: r for r in _summary(tmp_path / "results" / "sweep.summary.csv")}
     assert rows["fails"]["status"] == "failed" and rows["fails"]["exit_code"] == "1"
     assert rows["fine"]["status"] == "completed"
-    assert "time step fell below min_step" in (tmp_path / "results" / "fails" / "case.log"
+    assert "1 steps rejected in a row" in (tmp_path / "results" / "fails" / "case.log"
                                                ).read_text()
     again = _sweep(tmp_path, "sweep.toml")  # a failed case is finished: not run again
     assert again.returncode == 1 and "0 to run" in again.stderr

@@ -4,6 +4,7 @@ import dolfinx_xfem as dx
 from dolfinx_xfem.swelling import StepResult
 
 import dataclasses
+import logging
 
 import numpy as np
 import pytest
@@ -126,6 +127,23 @@ def test_gives_up_below_min_step():
     with pytest.raises(RuntimeError, match="time step fell below min_step"):
         dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
     assert problem.accepted == 0
+    assert problem.tried[-1] == 1e-3 and min(problem.tried) == 1e-3  # min_step, tried last
+
+
+def test_a_time_error_that_min_step_cannot_meet_is_accepted_there(caplog):
+    """A transient ten times faster than min_step: the doubling estimate ≈ 2τ/Δt grows as Δt
+    falls, so no Δt >= min_step meets the tolerance. The loop tries min_step, accepts the step
+    there with a warning, and goes on; backward Euler damps the unresolved transient."""
+    tau, min_step = 1e-4, 1e-3
+    problem = ScriptedProblem(relaxation_time=tau, iterations=2)
+    stepping = dx.TimeStepping(end_time=1.0, initial_step=0.01, min_step=min_step, max_step=1.0,
+                               error_tolerance=2e-3)
+    with caplog.at_level(logging.WARNING, logger="dolfinx_xfem.time_stepping"):
+        records = dx.run_time_loop(problem, lambda t: 0.0, stepping, progress=False)
+    assert records[0].dt == min_step and min(r.dt for r in records) == min_step
+    assert "at dt = min_step = 0.001 s; the step is accepted" in caplog.text
+    assert records[-1].time == pytest.approx(1.0)
+    assert max(r.dt for r in records) > 100 * min_step  # Δt grows again once the transient is gone
 
 
 def test_linear_ramp():
