@@ -7,7 +7,7 @@ page, fails here. What docs/studies.md reads off the record is asserted on it he
 """
 
 import dolfinx_xfem  # noqa: F401
-from dolfinx_xfem.reproduction import read_study, read_variants, write_report
+from dolfinx_xfem.reproduction import findings, read_study, read_variants, write_report
 
 import math
 import pathlib
@@ -91,3 +91,73 @@ def test_the_spacing_rule_sets_the_counts_not_the_onsets(monkeypatch):
         for key in ("propagation_onset", "first_nucleation") if len(completed) > 1 else ():
             times = np.array([o[key] for o in completed])
             assert np.allclose(times, times[0], rtol=1e-9, equal_nan=True), (name, key, times)
+
+
+def _onset_or_never(observed: dict) -> float:
+    """The onset of propagation; inf for a run that reached its end without one, nan (not
+    known) for a run that stopped early without one."""
+    onset = observed["propagation_onset"]
+    if math.isnan(onset) and observed["outcome"] == "completed":
+        return math.inf
+    return onset
+
+
+def test_a_longer_averaging_length_delays_propagation_and_nucleates_no_fewer(monkeypatch):
+    """docs/studies.md: under l_a = 2h, 3h, 4h every case's initial crack propagates later the
+    longer l_a (a run that reaches its end without propagating counts as never), and the runs
+    of a case that reach their end nucleate no fewer cracks the longer l_a."""
+    monkeypatch.chdir(RECORD)
+    lengths = [_under("averaging_length", "averaging_length=0.02"), _studies(),
+               _under("averaging_length", "averaging_length=0.04")]
+    assert all(len(r) == 12 for r in lengths)
+    for name in lengths[1]:
+        runs = [r[name] for r in lengths]
+        onsets = [_onset_or_never(o) for o in runs]
+        known = [t for t in onsets if not math.isnan(t)]
+        never = [t for t in known if t == math.inf]
+        assert known == sorted(known), (name, onsets)
+        assert len(set(known) - {math.inf}) == len(known) - len(never), (name, onsets)  # strict
+        counts = [o["nucleations"] for o in runs if o["outcome"] == "completed"]
+        assert counts == sorted(counts), (name, counts)
+    first = [r["tau_middle=0.6"]["first_nucleation"] for r in lengths]
+    assert first == sorted(first) and len(set(first)) == 3, first
+    short = [o for o in lengths[0].values() if o["outcome"] == "completed"]
+    assert (len(short), sum(o["nucleations"] == 0 for o in short)) == (8, 5)
+
+
+def test_the_finer_mesh_delays_propagation_a_little_and_nucleates_no_fewer(monkeypatch):
+    """docs/studies.md: at 0.0075 mm at the surface (l_a kept at 0.03 mm) every initial crack
+    that propagates does so later than at 0.01 mm, the first nucleations move by less than
+    0.1 s, and the runs that reach their end on both meshes nucleate no fewer cracks on the
+    finer one (the spacing rule counts elements)."""
+    monkeypatch.chdir(RECORD)
+    coarse = _studies()
+    fine = _under("mesh", "surface_size=0.0075, averaging_length=0.03")
+    assert len(fine) == 12
+    for name, observed in coarse.items():
+        pair = [observed, fine[name]]
+        onsets = [o["propagation_onset"] for o in pair]
+        assert math.isnan(onsets[0]) == math.isnan(onsets[1]), (name, onsets)
+        assert math.isnan(onsets[0]) or onsets[0] < onsets[1], (name, onsets)
+        first = [o["first_nucleation"] for o in pair]
+        assert math.isnan(first[0]) == math.isnan(first[1]), (name, first)
+        assert math.isnan(first[0]) or abs(first[1] - first[0]) < 0.1, (name, first)
+        if all(o["outcome"] == "completed" for o in pair):
+            assert pair[1]["nucleations"] >= pair[0]["nucleations"], name
+
+
+def test_three_of_the_papers_statements_hold_under_every_choice(monkeypatch):
+    """README and docs/studies.md: of the 21 statements, 3 hold under all nine choices (the
+    studies' and the eight others): G_shell = 2.0 gives no propagation, and Fig. 4's two."""
+    monkeypatch.chdir(RECORD)
+    verdicts = {(f.figure, f.statement): [f.agrees] for f in
+                findings({path.stem: read_study(path) for path in PAPER})}
+    for sweep in SENSITIVITY:
+        for variant in read_variants(PAPER, sweep).values():
+            judged = {(f.figure, f.statement): f.agrees for f in findings(variant)}
+            for key, column in verdicts.items():
+                column.append(judged.get(key))  # a statement left out is not judged
+    assert len(verdicts) == 21 and {len(v) for v in verdicts.values()} == {9}
+    holding = sorted(key for key, v in verdicts.items() if all(a is True for a in v))
+    assert [figure for figure, _ in holding] == ["Fig. 2", "Fig. 4", "Fig. 4"]
+    assert "G_shell = 2.0" in holding[0][1]
