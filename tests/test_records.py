@@ -45,6 +45,13 @@ def _under(sweep_stem: str, point: str) -> dict[str, dict]:
     return _by_name(variants[point])
 
 
+def _three(sweep_stem: str, low: str, high: str) -> dict[str, list[dict]]:
+    """Case name → its observables under the point ``low``, the studies' choice and ``high``."""
+    choices = [_under(sweep_stem, low), _studies(), _under(sweep_stem, high)]
+    assert all(len(c) == 12 for c in choices)
+    return {name: [c[name] for c in choices] for name in choices[1]}
+
+
 def test_with_bath_fluid_in_the_cracks_no_crack_grows_or_nucleates(monkeypatch):
     """docs/studies.md: under π_d = 0 every case runs to 6 s, no crack propagates or nucleates."""
     monkeypatch.chdir(RECORD)
@@ -61,10 +68,7 @@ def test_the_ramp_moves_the_onsets_but_not_the_counts(monkeypatch):
     propagation and nucleation earlier with the shorter ramp and later with the longer, by about
     half the change of the ramp's length."""
     monkeypatch.chdir(RECORD)
-    ramps = [_under("ramp_time", "ramp_time=0.5"), _studies(), _under("ramp_time", "ramp_time=2")]
-    assert all(len(r) == 12 for r in ramps)
-    for name in ramps[1]:
-        runs = [r[name] for r in ramps]
+    for name, runs in _three("ramp_time", "ramp_time=0.5", "ramp_time=2").items():
         if all(o["outcome"] == "completed" for o in runs):
             assert len({o["nucleations"] for o in runs}) == 1, name
         for key in ("propagation_onset", "first_nucleation"):
@@ -80,11 +84,7 @@ def test_the_spacing_rule_sets_the_counts_not_the_onsets(monkeypatch):
     their end nucleate no fewer cracks the closer cracks may lie, while the onsets of
     propagation and of the first nucleation stay the same."""
     monkeypatch.chdir(RECORD)
-    rules = [_under("spacing", "spacing_elements=20"), _studies(),
-             _under("spacing", "spacing_elements=40")]
-    assert all(len(r) == 12 for r in rules)
-    for name in rules[1]:
-        runs = [r[name] for r in rules]
+    for name, runs in _three("spacing", "spacing_elements=20", "spacing_elements=40").items():
         completed = [o for o in runs if o["outcome"] == "completed"]
         counts = [o["nucleations"] for o in completed]
         assert counts == sorted(counts, reverse=True), (name, counts)
@@ -107,11 +107,8 @@ def test_a_longer_averaging_length_delays_propagation_and_nucleates_no_fewer(mon
     longer l_a (a run that reaches its end without propagating counts as never), and the runs
     of a case that reach their end nucleate no fewer cracks the longer l_a."""
     monkeypatch.chdir(RECORD)
-    lengths = [_under("averaging_length", "averaging_length=0.02"), _studies(),
-               _under("averaging_length", "averaging_length=0.04")]
-    assert all(len(r) == 12 for r in lengths)
-    for name in lengths[1]:
-        runs = [r[name] for r in lengths]
+    lengths = _three("averaging_length", "averaging_length=0.02", "averaging_length=0.04")
+    for name, runs in lengths.items():
         onsets = [_onset_or_never(o) for o in runs]
         known = [t for t in onsets if not math.isnan(t)]
         never = [t for t in known if t == math.inf]
@@ -119,9 +116,9 @@ def test_a_longer_averaging_length_delays_propagation_and_nucleates_no_fewer(mon
         assert len(set(known) - {math.inf}) == len(known) - len(never), (name, onsets)  # strict
         counts = [o["nucleations"] for o in runs if o["outcome"] == "completed"]
         assert counts == sorted(counts), (name, counts)
-    first = [r["tau_middle=0.6"]["first_nucleation"] for r in lengths]
+    first = [o["first_nucleation"] for o in lengths["tau_middle=0.6"]]
     assert first == sorted(first) and len(set(first)) == 3, first
-    short = [o for o in lengths[0].values() if o["outcome"] == "completed"]
+    short = [runs[0] for runs in lengths.values() if runs[0]["outcome"] == "completed"]
     assert (len(short), sum(o["nucleations"] == 0 for o in short)) == (8, 5)
 
 
