@@ -145,7 +145,8 @@ def test_the_finer_mesh_delays_propagation_a_little_and_nucleates_no_fewer(monke
 
 def test_three_of_the_papers_statements_hold_under_every_choice(monkeypatch):
     """README and docs/studies.md: of the 21 statements, 3 hold under all nine choices (the
-    studies' and the eight others): G_shell = 2.0 gives no propagation, and Fig. 4's two."""
+    studies' and the eight others): G_shell = 2.0 gives no propagation, and Fig. 4's two; and
+    every nucleation count fails under at least one choice but G_shell = 3: 0."""
     monkeypatch.chdir(RECORD)
     verdicts = {(f.figure, f.statement): [f.agrees] for f in
                 findings({path.stem: read_study(path) for path in PAPER})}
@@ -158,3 +159,7 @@ def test_three_of_the_papers_statements_hold_under_every_choice(monkeypatch):
     holding = sorted(key for key, v in verdicts.items() if all(a is True for a in v))
     assert [figure for figure, _ in holding] == ["Fig. 2", "Fig. 4", "Fig. 4"]
     assert "G_shell = 2.0" in holding[0][1]
+    # every count fails under some choice, but G_shell = 3: 0, which fails under none
+    unrefuted = [statement for (_, statement), v in verdicts.items()
+                 if statement.endswith(" nucleations") and False not in v]
+    assert unrefuted == ["G_shell = 3: 0 nucleations"], unrefuted
