@@ -36,7 +36,8 @@ studies; docs/design.md, "The time loop's acceptance rules"), which backward Eul
 The loop gives up with a :class:`TimeSteppingError` that says where it stuck when a step at
 ``min_step`` fails, after ``max_rejections`` rejections in a row, or when it stagnates:
 ``stagnation_window`` attempts in a row with Δt < ``stagnation_fraction`` × ``initial_step``
-(the step the problem was meant to start with: a crawl a hundred times below it is stuck).
+(the step the problem was meant to start with: a crawl a hundred times below it is stuck). A
+change of the cracks restarts that count: a crack that grows while Δt is tiny is progress.
 
 The loop's state (:class:`LoopState`) is passed to a ``checkpoint`` callable after every
 accepted step; a loop started from such a state continues as if it had not stopped.
@@ -280,6 +281,7 @@ def run_time_loop(problem, load: Callable[[float], float], stepping: TimeSteppin
                 if rounds < crack_growth.max_rounds and crack_growth.check(t + dt_try):
                     # the same step on the new cracks, from the solution on the old ones
                     rounds, resolve, dt = rounds + 1, True, dt_try
+                    tiny = 0  # a crack that grows is progress, however small the steps
                     estimator.forget_rate()  # the solution jumps with the cracks
                     logger.info("t = %.6g s: the cracks changed; the step is solved again "
                                 "(round %d)", t + dt_try, rounds)

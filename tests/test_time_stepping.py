@@ -228,6 +228,34 @@ def test_a_crawl_far_below_the_initial_step_stops_with_a_message():
     assert problem.accepted > 10  # it was crawling, not failing
 
 
+class _GrowsEvery:
+    """Crack growth that changes the cracks at every ``period``-th check."""
+
+    max_rounds, step_cap = 20, np.inf
+
+    def __init__(self, period: int):
+        self.period, self.calls = period, 0
+
+    def check(self, time):
+        self.calls += 1
+        return self.calls % self.period == 0
+
+
+def test_a_crawl_while_the_cracks_grow_is_progress():
+    """Steps far below the initial step while a crack grows a little at a time: each change of
+    the cracks restarts the stagnation count, so the loop goes on; the same crawl without
+    growth stops (the test above)."""
+    stepping = dx.TimeStepping(end_time=5e-3, initial_step=0.01, max_step=0.01, min_step=1e-9)
+    with pytest.raises(dx.TimeSteppingError, match="no progress: 50 attempts in a row"):
+        dx.run_time_loop(ScriptedProblem(max_converging_dt=5e-5), lambda t: 0.0, stepping,
+                         progress=False)
+    growth = _GrowsEvery(period=20)
+    records = dx.run_time_loop(ScriptedProblem(max_converging_dt=5e-5), lambda t: 0.0,
+                               stepping, progress=False, crack_growth=growth)
+    assert records[-1].time == pytest.approx(5e-3)
+    assert len(records) > 50 and growth.calls > 50  # a long crawl, with the cracks growing
+
+
 def test_a_loop_resumed_from_its_state_continues_as_if_it_had_not_stopped():
     stepping = dx.TimeStepping(end_time=3.0, initial_step=1e-3, max_step=1.0, growth=2.0,
                                error_tolerance=1e-3)
