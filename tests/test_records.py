@@ -119,7 +119,7 @@ def test_a_longer_averaging_length_delays_propagation_and_nucleates_no_fewer(mon
     first = [o["first_nucleation"] for o in lengths["tau_middle=0.6"]]
     assert first == sorted(first) and len(set(first)) == 3, first
     short = [runs[0] for runs in lengths.values() if runs[0]["outcome"] == "completed"]
-    assert (len(short), sum(o["nucleations"] == 0 for o in short)) == (8, 5)
+    assert (len(short), sum(o["nucleations"] == 0 for o in short)) == (11, 8)
 
 
 def test_the_finer_mesh_delays_propagation_a_little_and_nucleates_no_fewer(monkeypatch):
@@ -143,10 +143,10 @@ def test_the_finer_mesh_delays_propagation_a_little_and_nucleates_no_fewer(monke
             assert pair[1]["nucleations"] >= pair[0]["nucleations"], name
 
 
-def test_three_of_the_papers_statements_hold_under_every_choice(monkeypatch):
-    """README and docs/studies.md: of the 21 statements, 3 hold under all nine choices (the
-    studies' and the eight others): G_shell = 2.0 gives no propagation, and Fig. 4's two; and
-    every nucleation count fails under at least one choice but G_shell = 3: 0."""
+def test_four_of_the_papers_statements_hold_under_every_choice(monkeypatch):
+    """README and docs/studies.md: of the 21 statements, 4 hold under all nine choices (the
+    studies' and the eight others): G_shell = 2.0 gives no propagation, Fig. 4's two, and
+    G_shell = 3: 0 nucleations; every other nucleation count fails under at least one."""
     monkeypatch.chdir(RECORD)
     verdicts = {(f.figure, f.statement): [f.agrees] for f in
                 findings({path.stem: read_study(path) for path in PAPER})}
@@ -157,9 +157,9 @@ def test_three_of_the_papers_statements_hold_under_every_choice(monkeypatch):
                 column.append(judged.get(key))  # a statement left out is not judged
     assert len(verdicts) == 21 and {len(v) for v in verdicts.values()} == {9}
     holding = sorted(key for key, v in verdicts.items() if all(a is True for a in v))
-    assert [figure for figure, _ in holding] == ["Fig. 2", "Fig. 4", "Fig. 4"]
-    assert "G_shell = 2.0" in holding[0][1]
-    # every count fails under some choice, but G_shell = 3: 0, which fails under none
+    assert [figure for figure, _ in holding] == ["Fig. 2", "Fig. 4", "Fig. 4", "Fig. 6"]
+    assert "G_shell = 2.0" in holding[0][1] and holding[3][1] == "G_shell = 3: 0 nucleations"
+    # every other count fails under some choice
     unrefuted = [statement for (_, statement), v in verdicts.items()
                  if statement.endswith(" nucleations") and False not in v]
     assert unrefuted == ["G_shell = 3: 0 nucleations"], unrefuted
