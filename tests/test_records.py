@@ -111,9 +111,9 @@ def test_a_longer_averaging_length_delays_propagation_and_nucleates_no_fewer(mon
     for name, runs in lengths.items():
         onsets = [_onset_or_never(o) for o in runs]
         known = [t for t in onsets if not math.isnan(t)]
-        never = [t for t in known if t == math.inf]
-        assert known == sorted(known), (name, onsets)
-        assert len(set(known) - {math.inf}) == len(known) - len(never), (name, onsets)  # strict
+        # strictly later, but "never" may repeat
+        later = [a < b or b == math.inf for a, b in zip(known[:-1], known[1:], strict=True)]
+        assert all(later), (name, onsets)
         counts = [o["nucleations"] for o in runs if o["outcome"] == "completed"]
         assert counts == sorted(counts), (name, counts)
     first = [o["first_nucleation"] for o in lengths["tau_middle=0.6"]]
